@@ -1,0 +1,140 @@
+"""Controller interface shared by every law (spec §6).
+
+A controller is vectorised over the trains of a formation. Each control
+period it receives an :class:`Observation` — only what the communication
+graph gives each train — and returns the traction/brake command ``u``
+[N/kN] per train. It never touches SUMO or the plant.
+
+Template method: :meth:`Controller.step` calls the law (:meth:`_law`) and
+clips the result to the traction/brake envelope once, for every controller.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from sumo_rail.errors import ScenarioError
+
+
+class Params(BaseModel):
+    """Base of every controller's parameter model: strict, unknown keys refused."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+@dataclass(frozen=True)
+class ControlContext:
+    """Constant facts a controller is built with.
+
+    Attributes
+    ----------
+    n : int
+        Number of trains.
+    dt : float
+        Control period [s].
+    xi : float
+        Acceleration per N/kN [m/s² / (N/kN)] (nominal train data).
+    gain : ndarray (n,)
+        ``d_i + beta_i`` from the communication graph.
+    davis : tuple
+        Nominal Davis coefficients ``(a*, b*, c*)``.
+    """
+
+    n: int
+    dt: float
+    xi: float
+    gain: np.ndarray
+    davis: tuple[float, float, float]
+
+
+@dataclass
+class Observation:
+    """What each train knows at one control instant (arrays of shape (n,)).
+
+    Attributes
+    ----------
+    t : float
+        Time [s].
+    eps, eps_dot : ndarray
+        Neighbourhood position [m] and speed [m/s] errors ``ε = H e``
+        built from the train's own state, its neighbours' (delayed)
+        messages and, if pinned, the reference.
+    v : ndarray
+        Own speed [m/s].
+    nu : ndarray
+        Feed-forward acceleration ``Σ_j a_ij â_j + β_i a_r`` [m/s²].
+    grade : ndarray
+        Known line resistance under the train (from track data) [N/kN].
+    u_min, u_max : ndarray
+        Traction/brake envelope at the current speed [N/kN].
+    """
+
+    t: float
+    eps: np.ndarray
+    eps_dot: np.ndarray
+    v: np.ndarray
+    nu: np.ndarray
+    grade: np.ndarray
+    u_min: np.ndarray
+    u_max: np.ndarray
+
+
+class Controller:
+    """Base class. Subclasses set ``name``, ``Params`` and write ``_law``.
+
+    Parameters
+    ----------
+    params : Params, mapping or None
+        Gains; a mapping is validated against ``Params`` (None = defaults).
+    ctx : ControlContext
+    """
+
+    name: ClassVar[str] = ""
+    Params: ClassVar[type[Params]] = Params
+
+    def __init__(self, params: Params | dict[str, Any] | None, ctx: ControlContext) -> None:
+        self.params = self.parse_params(params)
+        self.ctx = ctx
+        self.reset()
+
+    @classmethod
+    def parse_params(cls, params: Params | dict[str, Any] | None) -> Params:
+        if isinstance(params, cls.Params):
+            return params
+        try:
+            return cls.Params(**(params or {}))
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            where = ".".join(str(p) for p in err["loc"]) or "params"
+            raise ScenarioError(f"controller {cls.name or cls.__name__}: {where}: {err['msg']}") from None
+        except TypeError as exc:
+            raise ScenarioError(f"controller {cls.name or cls.__name__}: {exc}") from None
+
+    def reset(self) -> None:
+        """Forget all internal state (integrators, estimates, operator memory)."""
+
+    def feedforward(self, obs: Observation, resistance: np.ndarray | None = None) -> np.ndarray:
+        """Common feed-forward [N/kN]: resistance estimate + known grade + ``ν/(ξ(d+β))``.
+
+        ``resistance`` defaults to the nominal Davis resistance at ``obs.v``.
+        """
+        if resistance is None:
+            a, b, c = self.ctx.davis
+            resistance = a + (b + c * obs.v) * obs.v
+        return resistance + obs.grade + obs.nu / (self.ctx.xi * self.ctx.gain)
+
+    def step(self, obs: Observation) -> np.ndarray:
+        """Command ``u`` [N/kN] for every train, clipped to the envelope."""
+        u = self._law(obs)
+        return np.clip(u, obs.u_min, obs.u_max)
+
+    def _law(self, obs: Observation) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def state(self) -> dict[str, np.ndarray]:
+        """Internal signals worth recording (e.g. the sliding variable), per train."""
+        return {}

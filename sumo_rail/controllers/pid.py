@@ -1,0 +1,50 @@
+"""PID baseline (spec §6.1) with the common feed-forward and anti-windup.
+
+``u_i = ŵ⁰(v_i) + r_i + ν_i/(ξ(d_i+β_i)) − (K_p ε_i + K_i ∫ε_i + K_d ε̇_i)/(d_i+β_i)``
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import Field
+
+from sumo_rail.controllers.base import Controller, Observation, Params
+
+
+class PIDParams(Params):
+    kp: float = Field(1.0, ge=0)        # [N/kN per m]
+    ki: float = Field(0.01, ge=0)       # [N/kN per m·s]
+    kd: float = Field(16.0, ge=0)       # [N/kN per m/s]
+    i_max: float = Field(2000.0, gt=0)  # [m·s] integrator clamp
+
+
+class PID(Controller):
+    """Neighbourhood-error PID with conditional-integration anti-windup.
+
+    The integrator stops while the command is saturated in the direction the
+    error pushes it (it would only wind up), and is clamped to ``±i_max``.
+    """
+
+    name = "pid"
+    Params = PIDParams
+
+    def reset(self) -> None:
+        self._integral = np.zeros(self.ctx.n)
+
+    def _law(self, obs: Observation) -> np.ndarray:
+        p = self.params
+        gain = self.ctx.gain
+        ff = self.feedforward(obs)
+        trial = self._integral + obs.eps * self.ctx.dt
+        np.clip(trial, -p.i_max, p.i_max, out=trial)
+        u = ff - (p.kp * obs.eps + p.ki * trial + p.kd * obs.eps_dot) / gain
+        # Positive ε (train ahead of its slot) lowers u: integrate only if that
+        # does not push further into a saturated bound.
+        winding = ((u > obs.u_max) & (obs.eps < 0)) | ((u < obs.u_min) & (obs.eps > 0))
+        self._integral = np.where(winding, self._integral, trial)
+        if winding.any():
+            u = ff - (p.kp * obs.eps + p.ki * self._integral + p.kd * obs.eps_dot) / gain
+        return u
+
+    def state(self) -> dict[str, np.ndarray]:
+        return {"integral": self._integral.copy()}

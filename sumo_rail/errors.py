@@ -1,0 +1,15 @@
+"""Exceptions raised by sumo-rail.
+
+They derive from built-ins so callers can catch them generically; the CLI turns
+them into one-line messages (exit status 2 for bad input, 1 for run failures).
+"""
+
+from __future__ import annotations
+
+
+class ScenarioError(ValueError):
+    """Bad user input: a scenario, preset, network or command-line value."""
+
+
+class SumoError(RuntimeError):
+    """SUMO failed to start, refused a command, or lost a train during a run."""

@@ -1,0 +1,159 @@
+"""Reference speed/position profile from the network's edge limits (spec §3).
+
+The formation runs at one speed, so the reference at leader position ``s``
+obeys ``min_k limit(s - k·D)``, each train's limit held over its length. The
+profile is generated in discrete time with the same rule SUMO moves a rail
+vehicle by (``v_{k+1} = v_k + a_k dt``, ``x_{k+1} = x_k + v_{k+1} dt``), so a
+train that follows ``v_r`` exactly has zero position error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from sumo_rail.network.line import Line
+
+
+@dataclass
+class Reference:
+    """The leader's reference on the simulation step grid.
+
+    ``a[k]`` is the acceleration applied over step ``k -> k+1``:
+    ``v[k+1] = v[k] + a[k] dt`` and ``x[k+1] = x[k] + v[k+1] dt``.
+    """
+
+    dt: float
+    x: np.ndarray  # [m] leader reference position along the line
+    v: np.ndarray  # [m/s]
+    a: np.ndarray  # [m/s²]
+    #: steps at which the reference could not meet a new restriction at its braking rate
+    shortfalls: list[int]
+
+    @property
+    def t(self) -> np.ndarray:
+        return np.arange(self.x.size) * self.dt
+
+
+def formation_limit(line: Line, speeds: np.ndarray, n: int, spacing: float,
+                    train_length: float) -> tuple[np.ndarray, np.ndarray]:
+    """Piecewise-constant limit on the leader's reference speed.
+
+    Returns breakpoints ``s`` (ascending, leader position [m]) and values
+    ``lim`` such that the limit is ``lim[j]`` on ``[s[j], s[j+1])``.
+    """
+    starts = line.offsets
+    ends = line.offsets + line.lengths
+    pts = {-math.inf}
+    for k in range(n):
+        # Train k (0 = leader) sits k·D behind; an edge limits its front from the
+        # edge start until its rear has left the edge (end + length).
+        pts.update((starts + k * spacing).tolist())
+        pts.update((ends + train_length + k * spacing).tolist())
+    s = np.array(sorted(pts))
+    probe = np.where(np.isfinite(s), s, line.offsets[0] - 1.0)
+    lim = np.full(s.size, math.inf)
+    for k in range(n):
+        for j in range(len(line.edges)):
+            # A held limit covers front positions [start, end + length).
+            a = starts[j] + k * spacing
+            b = ends[j] + train_length + k * spacing
+            inside = (probe >= a) & (probe < b)
+            lim[inside] = np.minimum(lim[inside], speeds[j])
+    # Beyond the line the trains have no track: outside stays unbounded here,
+    # the stop point bounds the reference.
+    return s, lim
+
+
+class Planner:
+    """Generate (and regenerate after a limit change) the leader's reference.
+
+    Parameters
+    ----------
+    line : Line
+    n, spacing, train_length : formation geometry [-, m, m]
+    accel, decel : reference rates [m/s²] (paper: 0.16 start, 0.12 braking)
+    x0 : leader's initial reference position [m]
+    stop_at : leader's stopping position [m]
+    dt : simulation step [s]
+    steps : horizon in steps
+    """
+
+    def __init__(self, line: Line, *, n: int, spacing: float, train_length: float, accel: float,
+                 decel: float, x0: float, stop_at: float, dt: float, steps: int,
+                 max_speed: float = math.inf) -> None:
+        self.line = line
+        self.n, self.spacing, self.train_length = n, spacing, train_length
+        self.accel, self.decel = accel, decel
+        self.x0, self.stop_at, self.dt, self.steps = x0, stop_at, dt, steps
+        self.max_speed = max_speed
+
+    def plan(self, speeds: np.ndarray | None = None, previous: Reference | None = None,
+             from_step: int = 0) -> Reference:
+        """Plan the whole horizon, or replan from ``from_step`` of ``previous``.
+
+        Replanning keeps the reference's state at ``from_step`` (the formation
+        cannot jump), so a restriction that appears too close to brake for at
+        the reference rate is met late; such steps are listed in
+        ``Reference.shortfalls``.
+        """
+        speeds = self.line.speeds if speeds is None else np.asarray(speeds, float)
+        s, lim = formation_limit(self.line, speeds, self.n, self.spacing, self.train_length)
+        lim = np.minimum(lim, self.max_speed)
+        # Drops: places where the limit falls; each one is a braking target.
+        drop_s = [float(s[j]) for j in range(1, s.size) if lim[j] < lim[j - 1]]
+        drop_v = [float(lim[j]) for j in range(1, s.size) if lim[j] < lim[j - 1]]
+        drop_s.append(self.stop_at)
+        drop_v.append(0.0)
+        order = np.argsort(drop_s)
+        drop_s = [drop_s[i] for i in order]
+        drop_v = [drop_v[i] for i in order]
+
+        N = self.steps + 1
+        if previous is None:
+            x, v, a = np.empty(N), np.empty(N), np.zeros(N)
+            x[0], v[0] = self.x0, 0.0
+            shortfalls: list[int] = []
+            k0 = 0
+        else:
+            x, v, a = previous.x.copy(), previous.v.copy(), previous.a.copy()
+            shortfalls = [k for k in previous.shortfalls if k < from_step]
+            k0 = from_step
+
+        dt, acc, dec = self.dt, self.accel, self.decel
+        s_list, lim_list = s.tolist(), lim.tolist()
+        seg = int(np.searchsorted(s, x[k0], side="right") - 1)
+        first = 0  # first drop not yet passed
+        bdt = dec * dt
+        xk, vk = float(x[k0]), float(v[k0])
+        for k in range(k0, N - 1):
+            while seg + 1 < len(s_list) and s_list[seg + 1] <= xk:
+                seg += 1
+            while first < len(drop_s) and drop_s[first] <= xk and drop_v[first] > 0:
+                first += 1
+            cap = min(vk + acc * dt, lim_list[seg])
+            # Braking curves to every drop ahead, solved for the semi-implicit
+            # update: v² + 2·b·dt·v ≤ v_d² + 2·b·(s_d − x).
+            for j in range(first, len(drop_s)):
+                room = drop_s[j] - xk
+                if room <= 0.0:
+                    cap = min(cap, drop_v[j])
+                    continue
+                if drop_v[j] >= cap:
+                    continue
+                c = -bdt + math.sqrt(bdt * bdt + drop_v[j] * drop_v[j] + 2.0 * dec * room)
+                if c < cap:
+                    cap = c
+            vn = max(cap, 0.0)
+            if vn < vk - bdt * (1.0 + 1e-6):
+                # Cannot brake harder than the reference rate: meet the target late.
+                vn = vk - bdt
+                shortfalls.append(k)
+            a[k] = (vn - vk) / dt
+            vk = vn
+            xk = xk + vn * dt
+            v[k + 1], x[k + 1] = vk, xk
+        a[N - 1] = 0.0
+        return Reference(dt=dt, x=x, v=v, a=a, shortfalls=shortfalls)

@@ -1,0 +1,165 @@
+"""Run results as an object: time series, metrics (spec §7), export.
+
+Post-processing (limits in force, spacing, metrics) happens here, after the
+loop, vectorised over the whole run, so it costs the per-step path nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:  # pandas is imported lazily
+    import pandas as pd
+
+    from sumo_rail.network.line import Line
+    from sumo_rail.planner import Reference
+    from sumo_rail.plant import TrainModel
+    from sumo_rail.scenario import Scenario
+
+#: Column order of the exported time series.
+COLUMNS = ("t", "train", "x", "v", "x_ref", "v_ref", "a_ref", "u", "f", "w", "r", "d", "limit", "edge",
+           "spacing", "e", "e_dot", "eps", "eps_dot", "a", "x_plant")
+
+#: Units of every exported column (also written to docs/outputs.md).
+UNITS = {
+    "t": "s", "train": "-", "x": "m", "v": "m/s", "x_ref": "m", "v_ref": "m/s", "a_ref": "m/s²",
+    "u": "N/kN", "f": "N/kN", "w": "N/kN", "r": "N/kN", "d": "N/kN", "limit": "m/s", "edge": "-",
+    "spacing": "m", "e": "m", "e_dot": "m/s", "eps": "m", "eps_dot": "m/s", "a": "m/s²", "x_plant": "m",
+}
+
+METRIC_COLUMNS = ("controller", "train", "cruise_speed_error_max", "position_error_max", "speed_error_rms",
+                  "position_error_rms", "chattering", "chatter_share", "jerk_rms", "energy",
+                  "min_spacing_margin", "overspeed_s", "overspeed_max", "collisions")
+
+
+@dataclass
+class Result:
+    """Everything one run produced.
+
+    ``series[name]`` has shape (rows, trains): one row per control period.
+    """
+
+    scenario: "Scenario"
+    controller: str
+    controller_params: dict[str, Any]
+    ids: list[str]
+    t: np.ndarray
+    series: dict[str, np.ndarray]
+    edge_names: tuple[str, ...]
+    reference: "Reference"
+    model: "TrainModel"
+    collisions: list = field(default_factory=list)
+    wall_time: float = 0.0
+    states: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @classmethod
+    def build(cls, *, scenario, controller, controller_params, line: "Line", model, reference, rec, edges,
+              states, schedule, control_every, collisions, wall_time, ids) -> "Result":
+        rows = rec["x"].shape[0]
+        dtc = control_every * scenario.step_length
+        t = np.arange(rows) * dtc
+        series = dict(rec)
+        series["edge"] = edges
+        # Limit in force over each train's length, honouring timed restrictions.
+        limit = np.empty_like(rec["x"])
+        bounds = [k // control_every + (k % control_every > 0) for k, _ in schedule] + [rows]
+        for (k, speeds), r0, r1 in zip(schedule, bounds[:-1], bounds[1:]):
+            if r1 > r0:
+                limit[r0:r1] = line.limit_over(rec["x"][r0:r1], model.length, speeds)
+        series["limit"] = limit
+        spacing = np.full_like(rec["x"], np.nan)
+        spacing[:, 1:] = rec["x"][:, :-1] - rec["x"][:, 1:] - model.length
+        series["spacing"] = spacing
+        return cls(scenario, controller, controller_params, list(ids), t, series, line.edges, reference,
+                   model, collisions, wall_time, states)
+
+    @property
+    def n(self) -> int:
+        return len(self.ids)
+
+    @property
+    def dt(self) -> float:
+        return float(self.t[1] - self.t[0]) if self.t.size > 1 else self.scenario.control_period
+
+    # -- export ------------------------------------------------------------
+    def to_pandas(self) -> "pd.DataFrame":
+        """Long table: one row per train per control period, columns :data:`COLUMNS`."""
+        import pandas as pd
+
+        rows, n = self.series["x"].shape
+        data: dict[str, Any] = {
+            "t": np.repeat(self.t, n),
+            "train": pd.Categorical(np.tile(self.ids, rows), categories=self.ids),
+        }
+        for c in COLUMNS[2:]:
+            if c == "edge":
+                data[c] = pd.Categorical.from_codes(self.series["edge"].ravel(), categories=list(self.edge_names))
+            else:
+                data[c] = self.series[c].ravel()
+        for key, val in self.states.items():
+            data[f"ctrl_{key}"] = val.ravel()
+        return pd.DataFrame(data)
+
+    # -- metrics (spec §7) ------------------------------------------------
+    def cruise_mask(self) -> np.ndarray:
+        """Control instants where the reference holds line speed (its maximum)."""
+        v_ref = self.series["v_ref"][:, 0]
+        a_ref = self.series["a_ref"][:, 0]
+        return (np.abs(v_ref - v_ref.max()) < 1e-6) & (np.abs(a_ref) < 1e-9)
+
+    def metrics(self) -> "pd.DataFrame":
+        """Per-train metrics, definitions in ``docs/metrics.md``."""
+        import pandas as pd
+
+        s = self.series
+        dt = self.dt
+        cruise = self.cruise_mask()
+        after = self.t >= self.scenario.metrics.transient
+        weight_kn = self.model.mass * self.model.g
+        f_c = self.scenario.metrics.chatter_frequency
+        safety = self.scenario.safety
+        out = []
+        for i, vid in enumerate(self.ids):
+            e_dot, e = s["e_dot"][:, i], s["e"][:, i]
+            f, u, v = s["f"][:, i], s["u"][:, i], s["v"][:, i]
+            jerk = np.diff(s["a"][:, i]) / dt
+            over = v - s["limit"][:, i]
+            gap = s["spacing"][:, i]
+            safe = v**2 / (2 * safety.decel) + safety.margin
+            out.append({
+                "controller": self.controller,
+                "train": vid,
+                "cruise_speed_error_max": float(np.abs(e_dot[cruise]).max()) if cruise.any() else np.nan,
+                "position_error_max": float(np.abs(e[after]).max()) if after.any() else np.nan,
+                "speed_error_rms": float(np.sqrt(np.mean(e_dot**2))),
+                "position_error_rms": float(np.sqrt(np.mean(e[after] ** 2))) if after.any() else np.nan,
+                "chattering": float(np.abs(np.diff(f)).sum() / (self.t[-1] - self.t[0])) if f.size > 1 else 0.0,
+                "chatter_share": _high_frequency_share(f[cruise], dt, f_c),
+                "jerk_rms": float(np.sqrt(np.mean(jerk**2))) if jerk.size else 0.0,
+                # ∫|u|·v dt with u in N/kN: |u|·weight[kN] is N, times v is W.
+                "energy": float(np.sum(np.abs(u) * weight_kn * v) * dt / 3.6e6),
+                "min_spacing_margin": float(np.nanmin(gap - safe)) if i > 0 else np.nan,
+                "overspeed_s": float(np.count_nonzero(over > 1e-6) * dt),
+                "overspeed_max": float(max(over.max(), 0.0)),
+                "collisions": sum(1 for c in self.collisions if vid in (c.collider, c.victim)),
+            })
+        return pd.DataFrame(out, columns=list(METRIC_COLUMNS))
+
+    def summary_line(self) -> str:
+        m = self.metrics()
+        return (f"{self.controller}: cruise |e_dot| max {m.cruise_speed_error_max.max():.3f} m/s, "
+                f"|e| max {m.position_error_max.max():.2f} m, collisions {len(self.collisions)}, "
+                f"overspeed {m.overspeed_s.max():.0f} s, wall {self.wall_time:.1f} s")
+
+
+def _high_frequency_share(x: np.ndarray, dt: float, f_c: float) -> float:
+    """Share of the (mean-removed) signal's spectral power above ``f_c`` [Hz]."""
+    if x.size < 8:
+        return float("nan")
+    spec = np.abs(np.fft.rfft(x - x.mean())) ** 2
+    freq = np.fft.rfftfreq(x.size, dt)
+    total = spec.sum()
+    return float(spec[freq > f_c].sum() / total) if total > 0 else 0.0

@@ -1,0 +1,160 @@
+"""Command line: ``sumo-rail run | compare | validate | net build``.
+
+The scenario file comes first; flags override it; the effective
+configuration is saved next to the results. Bad input gives a one-line
+message on stderr and exit status 2 (nothing written); a failure while
+running gives exit status 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from sumo_rail.errors import ScenarioError, SumoError
+
+EXIT_BAD_INPUT = 2
+EXIT_RUN_FAILED = 1
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # argparse's own usage errors: also exit 2, one line
+        self.exit(EXIT_BAD_INPUT, f"sumo-rail: error: {message}\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="sumo-rail", description="Cooperative control of high-speed trains on SUMO (libsumo, headless).")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    r = sub.add_parser("run", help="run one scenario with one controller")
+    r.add_argument("scenario", help="scenario YAML file")
+    r.add_argument("--controller", help="controller name from the scenario's 'controllers', a preset YAML, "
+                                        "a built-in name or 'file.py:Class'")
+    r.add_argument("--out", type=Path, help="results folder (timeseries.parquet, summary.csv, figures/ …)")
+    r.add_argument("--seed", type=int, help="override the scenario's seed")
+    r.add_argument("--duration", type=float, help="override the scenario's duration [s]")
+    r.add_argument("--sumo-output", action="store_true", help="also write SUMO's fcd.xml and tripinfo.xml")
+    r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    c = sub.add_parser("compare", help="run several controllers on the same scenario and seed")
+    c.add_argument("scenario")
+    c.add_argument("--controllers", default=None, help="comma-separated (default: every entry of the scenario's 'controllers')")
+    c.add_argument("--out", type=Path, required=False, help="results folder")
+    c.add_argument("--seed", type=int)
+    c.add_argument("--duration", type=float)
+    c.add_argument("--ablation", action="store_true", help="also run the FO-ASMC ablation variants")
+    c.add_argument("--quiet", action="store_true")
+
+    v = sub.add_parser("validate", help="check a scenario (and its network and controller presets) without running")
+    v.add_argument("scenario")
+
+    n = sub.add_parser("net", help="line networks")
+    nsub = n.add_subparsers(dest="net_command", required=True, parser_class=_Parser)
+    b = nsub.add_parser("build", help="rebuild <folder>/<name>.net.xml from its .nod.xml/.edg.xml with netconvert")
+    b.add_argument("folder", type=Path)
+    return p
+
+
+def _overrides(args) -> dict:
+    out = {}
+    if getattr(args, "seed", None) is not None:
+        if args.seed < 0:
+            raise ScenarioError("--seed must be a non-negative integer")
+        out["seed"] = args.seed
+    if getattr(args, "duration", None) is not None:
+        out["duration"] = args.duration
+    return out
+
+
+def _progress(total: int, desc: str, quiet: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="step", unit_scale=True, disable=True if quiet else None,
+                leave=False, file=sys.stderr, mininterval=0.5)
+
+
+def cmd_run(args) -> int:
+    from sumo_rail.controllers.presets import resolve_controller
+    from sumo_rail.outdir import OutputDir
+    from sumo_rail.scenario import load_scenario
+    from sumo_rail.simulation import run
+
+    s = load_scenario(args.scenario, _overrides(args))
+    choice = resolve_controller(s, args.controller)
+    if args.sumo_output and args.out is None:
+        raise ScenarioError("--sumo-output needs --out")
+    if args.out is None:
+        with _progress(s.steps, choice.label, args.quiet) as bar:
+            result = run(s, choice, progress=bar.update)
+        print(result.metrics().to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+        print(result.summary_line())
+        return 0
+    from sumo_rail.export import write_run
+
+    with OutputDir(args.out) as stage:
+        extra = []
+        if args.sumo_output:
+            extra = ["--fcd-output", str(stage / "fcd.xml"), "--tripinfo-output", str(stage / "tripinfo.xml"),
+                     "--tripinfo-output.write-unfinished", "true"]
+        with _progress(s.steps, choice.label, args.quiet) as bar:
+            result = run(s, choice, progress=bar.update, sumo_options=extra)
+        write_run(result, stage, source=choice.source, figures=not args.no_figures)
+    print(result.summary_line())
+    print(f"results in {args.out}")
+    return 0
+
+
+def cmd_validate(args) -> int:
+    from sumo_rail.controllers.presets import resolve_controller
+    from sumo_rail.scenario import load_scenario
+    from sumo_rail.simulation import prepare
+
+    s = load_scenario(args.scenario)
+    names = list(dict.fromkeys([s.controller, *s.controllers]))
+    for name in names:
+        resolve_controller(s, name)
+    setup = prepare(s)
+    ref = setup.reference
+    moving = ref.v > 0
+    end = ref.t[moving].max() if moving.any() else 0.0
+    print(f"{args.scenario}: ok — {s.formation.count} trains on {len(setup.line.edges)} edges "
+          f"({setup.line.length / 1000:.1f} km), {s.duration:.0f} s, reference stops at {end:.0f} s, "
+          f"controllers: {', '.join(names)}")
+    return 0
+
+
+def cmd_net(args) -> int:
+    from sumo_rail.network import build_network, read_line
+
+    path = build_network(args.folder)
+    line = read_line(path)
+    print(f"wrote {path}: {len(line.edges)} edges, {line.length / 1000:.3f} km")
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from sumo_rail.compare import cmd_compare as impl
+
+    return impl(args, _overrides(args), _progress)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    handlers = {"run": cmd_run, "validate": cmd_validate, "net": cmd_net, "compare": cmd_compare}
+    try:
+        return handlers[args.command](args)
+    except ScenarioError as exc:
+        print(f"sumo-rail: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SumoError as exc:
+        print(f"sumo-rail: SUMO error: {exc}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    except KeyboardInterrupt:
+        print("sumo-rail: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

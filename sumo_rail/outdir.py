@@ -1,0 +1,65 @@
+"""Atomic output folders: everything is written to a hidden staging folder
+beside the target and moved into place only when complete, so a failed or
+interrupted run never leaves a half-written file in the results folder."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from sumo_rail.errors import ScenarioError
+
+
+class OutputDir:
+    """Context manager yielding a staging path; commits into ``target`` on success.
+
+    Files that already exist in ``target`` are replaced one by one with
+    ``os.replace`` (atomic per file); others in ``target`` are left alone.
+    """
+
+    def __init__(self, target: str | Path) -> None:
+        self.target = Path(target)
+        if self.target.exists() and not self.target.is_dir():
+            raise ScenarioError(f"output path exists and is not a folder: {self.target}")
+        self.staging: Path | None = None
+
+    def __enter__(self) -> Path:
+        parent = self.target.resolve().parent
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+            self.staging = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.partial-", dir=parent))
+            # mkdtemp makes the folder private (0700); results are ordinary files.
+            umask = os.umask(0)
+            os.umask(umask)
+            self.staging.chmod(0o777 & ~umask)
+        except OSError as exc:
+            raise ScenarioError(f"cannot write to {parent}: {exc.strerror}") from None
+        return self.staging
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        try:
+            if exc_type is None:
+                self._commit()
+        finally:
+            if self.staging is not None and self.staging.exists():
+                shutil.rmtree(self.staging, ignore_errors=True)
+
+    def _commit(self) -> None:
+        assert self.staging is not None
+        if not self.target.exists():
+            os.rename(self.staging, self.target)
+            return
+        for src in sorted(self.staging.rglob("*")):
+            dst = self.target / src.relative_to(self.staging)
+            if src.is_dir():
+                dst.mkdir(parents=True, exist_ok=True)
+            else:
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(src, dst)
+
+
+def write_text(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text, encoding="utf-8")

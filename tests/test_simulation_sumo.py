@@ -1,0 +1,116 @@
+"""Integration tests on real SUMO (libsumo), short horizons."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sumo_rail.errors import SumoError
+from sumo_rail.scenario import load_scenario
+from sumo_rail.simulation import prepare, run
+from sumo_rail.sumo_session import SumoSession
+
+from conftest import PAPER_NET, ROOT, write_scenario
+
+
+def test_five_trains_inserted_and_follow_commanded_speeds():
+    s = load_scenario(ROOT / "scenarios" / "paper.yaml", {"duration": 20.0})
+    setup = prepare(s)
+    with SumoSession(s.network, setup.line, s.step_length) as sess:
+        ids = sess.add_trains(setup.model, setup.x0)
+        assert ids == ["T1", "T2", "T3", "T4", "T5"]
+        x = np.empty(5)
+        edges = np.empty(5, dtype=np.int32)
+        sess.positions(x, edges)
+        np.testing.assert_allclose(x, setup.x0, atol=1e-9)
+        rng = np.random.default_rng(0)
+        expect = x.copy()
+        for _ in range(200):
+            v = rng.uniform(0.0, 100.0, 5)  # [m/s], above the 91.67 m/s rail_fast default
+            sess.set_speeds(v)
+            sess.step()
+            np.testing.assert_allclose(sess.speeds(), v, rtol=0, atol=1e-9)
+            expect += v * s.step_length  # SUMO's rail update: x += v_new·dt
+            sess.positions(x, edges)
+            np.testing.assert_allclose(x, expect, rtol=0, atol=1e-6)
+        assert sess.colliding() == 0
+
+
+def test_second_session_in_one_process_is_refused():
+    s = load_scenario(ROOT / "scenarios" / "paper.yaml", {"duration": 5.0})
+    line = prepare(s).line
+    with SumoSession(s.network, line, 0.1):
+        with pytest.raises(SumoError, match="already running"):
+            SumoSession(s.network, line, 0.1).start()
+
+
+def test_sumo_start_failure_is_a_clear_error():
+    s = load_scenario(ROOT / "scenarios" / "paper.yaml", {"duration": 5.0})
+    line = prepare(s).line
+    with pytest.raises(SumoError, match="no-such-option"):
+        SumoSession(s.network, line, 0.1, ["--no-such-option", "1"]).start()
+
+
+def test_short_paper_run_plant_and_sumo_agree(short_paper):
+    s = load_scenario(short_paper)
+    r = run(s, "pid")
+    assert r.series["x"].shape == (600, 5)
+    # SUMO is the authority on position; the plant integrates the same rule.
+    assert np.abs(r.series["x"] - r.series["x_plant"]).max() < 1e-6
+    assert not r.collisions
+    assert (r.series["v"] >= 0).all()
+    # Trains left the start and follow the reference acceleration (0.16 m/s² → ≈9.6 m/s at 60 s).
+    assert 8.0 < r.series["v"][-1].mean() < 11.0
+    np.testing.assert_array_equal(r.series["edge"], 0)
+
+
+def test_seeded_runs_are_identical_and_seeds_differ(short_paper):
+    s = load_scenario(short_paper)
+    a = run(s, "pid").to_pandas()
+    b = run(s, "pid").to_pandas()
+    assert a.equals(b)
+    c = run(load_scenario(short_paper, {"seed": 2}), "pid").to_pandas()
+    assert not np.array_equal(a["x"].to_numpy(), c["x"].to_numpy())
+
+
+def test_collision_is_reported_not_teleported(tmp_path):
+    """Two trains 300 m apart, the follower commanded faster: SUMO must report it."""
+    from sumo_rail.network.line import read_line
+    from sumo_rail.plant import train_preset
+
+    line = read_line(PAPER_NET)
+    model = train_preset("CRH380A")
+    with SumoSession(PAPER_NET, line, 0.1) as sess:
+        sess.add_trains(model, np.array([1500.0, 1000.0]))
+        x = np.empty(2)
+        edges = np.empty(2, dtype=np.int32)
+        seen = 0
+        for _ in range(300):
+            sess.set_speeds(np.array([0.0, 20.0]))
+            sess.step()
+            sess.positions(x, edges)
+            seen += sess.colliding()
+        assert seen > 0
+        # warn, not teleport: the victim is still where it was
+        assert abs(x[0] - 1500.0) < 1e-6
+
+
+def test_timed_restriction_lowers_limit_and_replans(tmp_path):
+    p = write_scenario(tmp_path, f"""
+        network: {PAPER_NET}
+        duration: 200
+        formation: {{count: 2, spacing: 3000, last_position: 1000, initial_position_error: 0}}
+        reference: {{stop_at: 300000}}
+        speed_restrictions:
+          - {{edges: [km000-km170], speed: 10, start: 50, end: 150}}
+        """)
+    s = load_scenario(p)
+    r = run(s, "pid")
+    t = r.t
+    lim = r.series["limit"][:, 0]
+    assert (lim[(t >= 50) & (t < 150)] == 10).all()
+    assert (lim[t < 50] == 97).all() and (lim[t >= 150] == 97).all()
+    vr = r.series["v_ref"][:, 0]
+    # at 50 s the reference (8 m/s) may not exceed 10 m/s while the TSR holds
+    assert vr[(t >= 50) & (t < 150)].max() <= 10 + 1e-9
+    assert vr[t >= 190].min() > 10.5  # accelerating again after the TSR is lifted

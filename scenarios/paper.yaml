@@ -23,7 +23,7 @@ reference:
 
 topology:
   preset: bidirectional # paper Fig. 1
-  pinned: [1]           # only train 1 receives the reference
+  pinned: [1, 2, 3, 4, 5] # every train receives the reference from the RBC (docs/model.md)
   delay: 1              # [control periods] neighbour data age
   delay_compensation: true
 

@@ -237,13 +237,33 @@ def test_empty_model_is_offset_only() -> None:
     np.testing.assert_array_equal(d, np.full((11, 2), -0.8))
 
 
-def test_gusts_are_bounded_raised_cosine_pulses() -> None:
-    # Rare gusts: almost never overlapping, each peak within [0.5, 1]·amplitude.
-    model = DisturbanceModel(gusts=Gusts(rate=1e-3, amplitude=2.0, duration=10.0))
-    d = disturbance_series(model, 3, 0.5, 200_000, np.random.default_rng(2))
-    assert np.count_nonzero(d) > 0
-    assert np.abs(d).max() <= 2.0 * 2  # at most two overlapping pulses
-    assert np.abs(d).max() >= 0.5 * 2.0 * 0.95
+def test_gusts_are_raised_cosine_pulses() -> None:
+    # Rare gusts (≈100 per train over 100,000 s) of 10 s = 20 samples: almost all isolated.
+    amp_max, dt, width = 2.0, 0.5, 20
+    model = DisturbanceModel(gusts=Gusts(rate=1e-3, amplitude=amp_max, duration=10.0))
+    d = disturbance_series(model, 3, dt, 200_000, np.random.default_rng(2))
+    pulse = 0.5 * (1 - np.cos(2 * np.pi * np.arange(1, width) / width))  # sample 0 of a pulse is 0
+    isolated, signs = 0, set()
+    for i in range(3):
+        nz = np.concatenate(([0], (d[:, i] != 0).astype(int), [0]))
+        starts = np.nonzero(np.diff(nz) == 1)[0]
+        ends = np.nonzero(np.diff(nz) == -1)[0]
+        for k0, k1 in zip(starts, ends):
+            if k1 - k0 != width - 1:
+                continue  # overlapping pair or clipped at the horizon
+            run = d[k0:k1, i]
+            amp = run[width // 2 - 1]  # the pulse's centre sample is its peak, 1
+            assert 0.5 * amp_max <= abs(amp) <= amp_max
+            np.testing.assert_allclose(run, amp * pulse, rtol=1e-12)
+            isolated += 1
+            signs.add(np.sign(amp))
+    assert isolated == pytest.approx(300, rel=0.2)
+    assert signs == {-1.0, 1.0}
+
+
+def test_zero_rate_gusts_contribute_nothing() -> None:
+    model = DisturbanceModel(gusts=Gusts(rate=0.0, amplitude=2.0, duration=10.0))
+    np.testing.assert_array_equal(disturbance_series(model, 2, 1.0, 100, np.random.default_rng(0)), 0.0)
 
 
 def test_noise_std_and_correlation() -> None:

@@ -31,6 +31,22 @@ class ControllerChoice:
     cls: type[Controller]
     params: Params
     source: str  # where the parameters came from
+    spec: str = ""  # how to find ``cls`` again in another process (name or "module:Class")
+
+    def with_params(self, label: str | None = None, **changes: Any) -> "ControllerChoice":
+        """A copy with some parameters changed (validated) and optionally a new label."""
+        merged = {**self.params.model_dump(), **changes}
+        return ControllerChoice(label or self.label, self.cls, self.cls.parse_params(merged), self.source, self.spec)
+
+    def portable(self) -> tuple[str, str, dict[str, Any], str]:
+        """(label, spec, params, source): picklable, for worker processes."""
+        return self.label, self.spec, self.params.model_dump(mode="json"), self.source
+
+    @classmethod
+    def from_portable(cls, data: tuple[str, str, dict[str, Any], str]) -> "ControllerChoice":
+        label, spec, params, source = data
+        ctrl = get_controller(spec)
+        return cls(label, ctrl, ctrl.parse_params(params), source, spec)
 
 
 def load_preset(path: str | Path, label: str | None = None) -> ControllerChoice:
@@ -52,7 +68,15 @@ def load_preset(path: str | Path, label: str | None = None) -> ControllerChoice:
         parsed = cls.parse_params(params)
     except ScenarioError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
-    return ControllerChoice(label or cls.name or data["type"], cls, parsed, str(path))
+    return ControllerChoice(label or cls.name or data["type"], cls, parsed, str(path),
+                            _portable_spec(data["type"], path.parent))
+
+
+def _portable_spec(spec: str, base_dir: Path) -> str:
+    target, sep, attr = spec.rpartition(":")
+    if sep and target.endswith(".py") and not Path(target).is_absolute():
+        return f"{(base_dir / target).resolve()}:{attr}"
+    return spec
 
 
 def resolve_controller(s: "Scenario", spec: str | None = None,
@@ -71,8 +95,8 @@ def resolve_controller(s: "Scenario", spec: str | None = None,
         choice = load_preset(spec)
     else:
         cls = get_controller(spec)
-        choice = ControllerChoice(cls.name or spec, cls, cls.parse_params({}), "defaults")
+        choice = ControllerChoice(cls.name or spec, cls, cls.parse_params({}), "defaults",
+                                  _portable_spec(spec, Path.cwd()))
     if params:
-        merged = {**choice.params.model_dump(), **params}
-        choice = ControllerChoice(choice.label, choice.cls, choice.cls.parse_params(merged), choice.source)
+        choice = choice.with_params(**params)
     return choice

@@ -77,9 +77,12 @@ class Line:
         i_rear = self.edge_index(x_front - length)
         out = np.minimum(speeds[i_front], speeds[i_rear])
         # Edges shorter than the train between rear and front: take their limit too.
-        wide = np.nonzero(i_front - i_rear > 1)[0]
-        for k in wide.tolist() if wide.size else ():
-            out.flat[k] = speeds[i_rear.flat[k] : i_front.flat[k] + 1].min()
+        wide = np.flatnonzero(i_front - i_rear > 1)
+        if wide.size:
+            flat, lo, hi = out.reshape(-1), i_rear.reshape(-1), i_front.reshape(-1)
+            for k in wide.tolist():
+                flat[k] = speeds[lo[k] : hi[k] + 1].min()
+            out = flat.reshape(out.shape)
         return out
 
     def edge_offset(self, edge: str) -> float:

@@ -47,6 +47,23 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--ablation", action="store_true", help="also run the FO-ASMC ablation variants")
     c.add_argument("--quiet", action="store_true")
 
+    t = sub.add_parser("tune", help="fair random-search gain tuning (same procedure and budget for every controller)")
+    t.add_argument("scenario")
+    t.add_argument("--controller", required=True, help="controller to tune (name, preset or scenario entry)")
+    t.add_argument("--budget", type=int, default=32, help="number of full runs (default 32)")
+    t.add_argument("--seed", type=int, default=0, help="seed of the search (the scenario's own seed is kept)")
+    t.add_argument("--scale", type=float, default=1.0, help="disturbance scale to tune at (default 1: reference amplitude)")
+    t.add_argument("--duration", type=float)
+    t.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
+    t.add_argument("--out", type=Path, required=True, help="preset YAML to write (the best gains)")
+    t.add_argument("--quiet", action="store_true")
+
+    k = sub.add_parser("calibrate", help="disturbance scale at which a controller (PID) shows a given cruise band")
+    k.add_argument("scenario")
+    k.add_argument("--controller", default="pid")
+    k.add_argument("--target", type=float, default=0.4, help="[m/s] worst-train cruise speed error band (paper: 0.4)")
+    k.add_argument("--quiet", action="store_true")
+
     v = sub.add_parser("validate", help="check a scenario (and its network and controller presets) without running")
     v.add_argument("scenario")
 
@@ -140,9 +157,68 @@ def cmd_compare(args) -> int:
     return impl(args, _overrides(args), _progress)
 
 
+def cmd_tune(args) -> int:
+    import yaml
+
+    from sumo_rail.controllers.presets import resolve_controller
+    from sumo_rail.outdir import atomic_write_text
+    from sumo_rail.scenario import load_scenario
+    from sumo_rail import tuning
+
+    if args.budget < 1:
+        raise ScenarioError("--budget must be at least 1")
+    if args.scale < 0:
+        raise ScenarioError("--scale must be non-negative")
+    s = load_scenario(args.scenario, {k: v for k, v in _overrides(args).items() if k != "seed"})
+    s = s.model_copy(update={"disturbance": s.disturbance.model_copy(update={"scale": args.scale})})
+    base = resolve_controller(s, args.controller)
+    if base.cls.name not in tuning.SPACES:
+        raise ScenarioError(f"no search space for controller {base.cls.name!r} (have: {', '.join(tuning.SPACES)})")
+    with _progress(args.budget, f"tune {base.label}", args.quiet) as bar:
+        trials = tuning.tune(s, base, budget=args.budget, seed=args.seed, workers=args.workers, on_done=bar.update)
+    best = trials[0]
+    params = {**base.params.model_dump(mode="json"), **tuning.to_params(base.cls.name, best.point)}
+    worst = best.metrics.max(numeric_only=True)
+    preset = {
+        "type": base.spec or base.cls.name,
+        "description": (f"Tuned by 'sumo-rail tune' on {Path(args.scenario).name} at disturbance scale {args.scale}, "
+                        f"budget {args.budget}, search seed {args.seed}: J = {best.score:.4f} "
+                        f"(cruise band {worst['cruise_speed_error_max']:.4f} m/s, "
+                        f"position RMS {worst['position_error_rms']:.4f} m, jerk RMS {worst['jerk_rms']:.4f} m/s³)"),
+        "params": params,
+    }
+    import pandas as pd
+
+    out = Path(args.out)
+    rows = [{**t.point, "score": t.score, **{f"worst_{c}": t.metrics[c].max() for c in
+            ("cruise_speed_error_max", "position_error_rms", "jerk_rms", "chattering")}} for t in trials]
+    atomic_write_text(out.with_suffix(".trials.csv"), pd.DataFrame(rows).to_csv(index=False, float_format="%.6g"))
+    atomic_write_text(out, yaml.safe_dump(preset, sort_keys=False, allow_unicode=True))
+    print(f"best J = {best.score:.4f} at {best.point}; wrote {out}")
+    return 0
+
+
+def cmd_calibrate(args) -> int:
+    from sumo_rail.controllers.presets import resolve_controller
+    from sumo_rail.scenario import load_scenario
+    from sumo_rail import tuning
+
+    if args.target <= 0:
+        raise ScenarioError("--target must be positive")
+    s = load_scenario(args.scenario)
+    pid = resolve_controller(s, args.controller)
+    with _progress(10, "calibrate", args.quiet) as bar:
+        scale, history = tuning.calibrate(s, pid, args.target, on_done=bar.update)
+    for sc, band in history:
+        print(f"scale {sc:.4f}: cruise band {band:.4f} m/s")
+    print(f"disturbance.scale = {scale:.4f} gives {args.controller} a {args.target} m/s band")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    handlers = {"run": cmd_run, "validate": cmd_validate, "net": cmd_net, "compare": cmd_compare}
+    handlers = {"run": cmd_run, "validate": cmd_validate, "net": cmd_net, "compare": cmd_compare,
+                "tune": cmd_tune, "calibrate": cmd_calibrate}
     try:
         return handlers[args.command](args)
     except ScenarioError as exc:

@@ -11,6 +11,7 @@ clips the result to the traction/brake envelope once, for every controller.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -105,14 +106,17 @@ class Controller:
     def parse_params(cls, params: Params | dict[str, Any] | None) -> Params:
         if isinstance(params, cls.Params):
             return params
+        if params is not None and not isinstance(params, dict):
+            raise ScenarioError(f"controller {cls.name or cls.__name__}: params must be a mapping")
         try:
-            return cls.Params(**(params or {}))
+            # JSON mode: lists for tuples as YAML spells them, still no "5" for a number.
+            return cls.Params.model_validate_json(json.dumps(params or {}, allow_nan=False))
         except ValidationError as exc:
             err = exc.errors()[0]
             where = ".".join(str(p) for p in err["loc"]) or "params"
             raise ScenarioError(f"controller {cls.name or cls.__name__}: {where}: {err['msg']}") from None
-        except TypeError as exc:
-            raise ScenarioError(f"controller {cls.name or cls.__name__}: {exc}") from None
+        except (TypeError, ValueError) as exc:
+            raise ScenarioError(f"controller {cls.name or cls.__name__}: bad params ({exc})") from None
 
     def reset(self) -> None:
         """Forget all internal state (integrators, estimates, operator memory)."""

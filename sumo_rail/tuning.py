@@ -1,0 +1,137 @@
+"""Fair gain tuning and disturbance calibration (spec §6, §7).
+
+Every controller gets the same procedure and the same budget:
+
+1. ``budget`` evaluations of the full scenario at the reference disturbance
+   amplitude (``disturbance.scale = 1``): the first three quarters drawn
+   log-uniformly from the controller's search box, the last quarter as
+   log-normal perturbations (σ = 0.3 in ln) of the best point so far.
+2. Objective (lower is better), from the run's metrics, worst train::
+
+       J = cruise_speed_error_max / 0.1 m/s + position_error_rms / 1 m
+
+   subject to the comfort budget ``jerk_rms ≤ 0.03 m/s³`` and no collision;
+   an infeasible point scores ``1e3 + J``.
+
+Calibration then scales the disturbance once so that the tuned PID shows the
+paper's ±0.4 m/s cruise band; SMC and FO-ASMC are measured at that scale,
+not calibrated.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+
+from sumo_rail.controllers.presets import ControllerChoice
+from sumo_rail.parallel import run_many
+from sumo_rail.scenario import Scenario
+
+#: Search boxes (log-uniform). ``mu`` for fo-asmc is the per-unit adaptation rate, see
+#: :func:`per_unit_adaptation`.
+SPACES: dict[str, dict[str, tuple[float, float]]] = {
+    "pid": {"kp": (0.1, 1000.0), "ki": (1e-4, 10.0), "kd": (1.0, 1e4)},
+    "smc": {"lam": (1e-3, 3.0), "k1": (0.01, 100.0), "k2": (1e-5, 0.3)},
+    "fo-asmc": {"lam": (1e-3, 3.0), "k1": (0.01, 100.0), "k2": (1e-5, 0.3), "mu": (0.01, 1000.0)},
+}
+
+SPEED_SCALE = 0.1     # [m/s]
+POSITION_SCALE = 1.0  # [m]
+JERK_BUDGET = 0.03    # [m/s³]
+V_NOMINAL = 97.0      # [m/s] speed the per-unit adaptation rates refer to
+LEAK_TIME = 1000.0    # [s] time constant of the adaptive law's leakage toward θ*
+
+
+def per_unit_adaptation(mu: float, v_n: float = V_NOMINAL, t_leak: float = LEAK_TIME) -> dict[str, Any]:
+    """Adaptation rates and leakage for ``(a, b, c)`` in per-unit form.
+
+    ``μ_b = μ/v_n²`` and ``μ_c = μ/v_n⁴`` make each term of ŵ at ``v_n``
+    adapt at the same rate (the raw coefficients differ by 10⁴ in size);
+    ``ζ_j = 1/(μ_j t_leak)`` gives every coefficient the same leakage time.
+    """
+    mus = (mu, mu / v_n**2, mu / v_n**4)
+    return {"mu": mus, "zeta": tuple(1.0 / (m * t_leak) for m in mus)}
+
+
+def to_params(controller: str, point: dict[str, float]) -> dict[str, Any]:
+    params = dict(point)
+    if controller == "fo-asmc" and "mu" in params:
+        params.update(per_unit_adaptation(params.pop("mu")))
+    return params
+
+
+def objective(metrics) -> float:
+    """The tuning objective of one run (see module docstring)."""
+    worst = metrics.max(numeric_only=True)
+    j = worst["cruise_speed_error_max"] / SPEED_SCALE + worst["position_error_rms"] / POSITION_SCALE
+    if not math.isfinite(j):
+        return math.inf
+    if worst["jerk_rms"] > JERK_BUDGET or metrics["collisions"].sum() > 0:
+        return 1e3 + j
+    return float(j)
+
+
+@dataclass
+class Trial:
+    point: dict[str, float]
+    score: float
+    metrics: Any
+
+
+def tune(s: Scenario, base: ControllerChoice, *, budget: int = 32, seed: int = 0,
+         space: dict[str, tuple[float, float]] | None = None, workers: int | None = None,
+         on_done: Callable[[int], None] | None = None) -> list[Trial]:
+    """Random search with a fixed budget; returns all trials, best first."""
+    key = base.cls.name
+    space = space or SPACES[key]
+    rng = np.random.default_rng(seed)
+    lo = np.log([space[k][0] for k in space])
+    hi = np.log([space[k][1] for k in space])
+    names = list(space)
+    trials: list[Trial] = []
+
+    def evaluate(points: list[dict[str, float]]) -> None:
+        jobs = [(s, base.with_params(**to_params(key, p))) for p in points]
+        for p, (m, _wall) in zip(points, run_many(jobs, want="metrics", workers=workers, on_done=on_done)):
+            trials.append(Trial(p, objective(m), m))
+
+    n_random = max(1, (3 * budget) // 4)
+    evaluate([dict(zip(names, np.exp(rng.uniform(lo, hi)).tolist())) for _ in range(n_random)])
+    batch = workers or 2
+    while len(trials) < budget:
+        best = min(trials, key=lambda t: t.score)
+        centre = np.log([best.point[k] for k in names])
+        pts = []
+        for _ in range(min(batch, budget - len(trials))):
+            z = np.clip(centre + rng.normal(0.0, 0.3, len(names)), lo, hi)
+            pts.append(dict(zip(names, np.exp(z).tolist())))
+        evaluate(pts)
+    return sorted(trials, key=lambda t: t.score)
+
+
+def calibrate(s: Scenario, pid: ControllerChoice, target: float = 0.4, *, tol: float = 0.01,
+              max_iter: int = 8, on_done: Callable[[int], None] | None = None) -> tuple[float, list[tuple[float, float]]]:
+    """Disturbance scale at which ``pid`` shows a worst-train cruise band of ``target`` [m/s].
+
+    Secant iteration on the scale; returns ``(scale, [(scale, band), …])``.
+    """
+    def band(scale: float) -> float:
+        sc = s.model_copy(update={"disturbance": s.disturbance.model_copy(update={"scale": scale})})
+        (m, _), = run_many([(sc, pid)], want="metrics", workers=1, on_done=on_done)
+        return float(m["cruise_speed_error_max"].max())
+
+    history = [(1.0, band(1.0))]
+    x1 = target / history[0][1] if history[0][1] > 0 else 2.0
+    history.append((x1, band(x1)))
+    for _ in range(max_iter):
+        (x0, y0), (x1, y1) = history[-2], history[-1]
+        if abs(y1 - target) <= tol * target:
+            break
+        x2 = x1 + (target - y1) * (x1 - x0) / (y1 - y0) if y1 != y0 else x1 * target / y1
+        x2 = max(x2, 1e-3)
+        history.append((x2, band(x2)))
+    best = min(history, key=lambda h: abs(h[1] - target))
+    return best[0], history

@@ -1,11 +1,23 @@
 type: fo-asmc
-description: Fractional-order adaptive SMC (spec §6.3), RL surface, sign switching as in the paper.
+description: 'Tuned by ''sumo-rail tune'' on paper.yaml at disturbance scale 1.0,
+  budget 40, search seed 0: J = 0.5153 (cruise band 0.0468 m/s, position RMS 0.0478
+  m, jerk RMS 0.0281 m/s³)'
 params:
-  lam: 0.1
+  lam: 0.041138759264000097
   alpha: 0.9
-  k1: 0.2
-  k2: 0.02
+  k1: 17.185646642521235
+  k2: 0.00011863943946327844
   switching: sign
+  boundary: 0.05
   adaptation: true
-  mu: [1.0e-3, 1.0e-3, 1.0e-3]
-  zeta: [0.1, 0.1, 0.1]
+  mu:
+  - 0.016343470539179384
+  - 1.7370039897097867e-06
+  - 1.8461090335952672e-10
+  zeta:
+  - 0.06118651467586091
+  - 575.7039165851754
+  - 5416798.1511499155
+  theta0: null
+  memory: soe
+  horizon: 10000.0

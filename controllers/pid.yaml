@@ -1,7 +1,9 @@
 type: pid
-description: PID on the neighbourhood error with the common feed-forward (spec §6.1).
+description: 'Tuned by ''sumo-rail tune'' on paper.yaml at disturbance scale 1.0,
+  budget 40, search seed 0: J = 0.6622 (cruise band 0.0537 m/s, position RMS 0.1252
+  m, jerk RMS 0.0199 m/s³)'
 params:
-  kp: 1.0      # [N/kN per m]
-  ki: 0.01     # [N/kN per m·s]
-  kd: 16.0     # [N/kN per m/s]
-  i_max: 2000  # [m·s]
+  kp: 21.544285614375948
+  ki: 0.06368840392010575
+  kd: 1417.6541263266602
+  i_max: 2000.0

@@ -44,5 +44,7 @@ resistance:
   period: 900           # [s]
 
 controller: pid
-controllers:
+controllers:            # what `compare` runs, and where their gains come from
   pid: ../controllers/pid.yaml
+  smc: ../controllers/smc.yaml
+  fo-asmc: ../controllers/fo-asmc.yaml

@@ -1,10 +1,10 @@
 type: smc
 description: 'Tuned by ''sumo-rail tune'' on paper.yaml at disturbance scale 1.0,
-  budget 40, search seed 0: J = 0.4777 (cruise band 0.0469 m/s, position RMS 0.0089
-  m, jerk RMS 0.0300 m/s³)'
+  budget 64, search seed 0: J = 0.4935 (cruise band 0.0486 m/s, position RMS 0.0074
+  m, jerk RMS 0.0296 m/s³)'
 params:
-  lam: 0.08281811640189374
-  k1: 16.55650428306377
-  k2: 0.0012684243383879307
+  lam: 0.10693084475622013
+  k1: 14.575095845142307
+  k2: 0.002973633857566504
   switching: sign
   boundary: 0.05

@@ -177,6 +177,8 @@ def cmd_tune(args) -> int:
     with _progress(args.budget, f"tune {base.label}", args.quiet) as bar:
         trials = tuning.tune(s, base, budget=args.budget, seed=args.seed, workers=args.workers, on_done=bar.update)
     best = trials[0]
+    if best.metrics is None:
+        raise SumoError(f"every one of the {len(trials)} runs failed; widen or check the search box")
     params = {**base.params.model_dump(mode="json"), **tuning.to_params(base.cls.name, best.point)}
     worst = best.metrics.max(numeric_only=True)
     preset = {
@@ -190,8 +192,10 @@ def cmd_tune(args) -> int:
     import pandas as pd
 
     out = Path(args.out)
-    rows = [{**t.point, "score": t.score, **{f"worst_{c}": t.metrics[c].max() for c in
-            ("cruise_speed_error_max", "position_error_rms", "jerk_rms", "chattering")}} for t in trials]
+    cols = ("cruise_speed_error_max", "position_error_rms", "jerk_rms", "chattering")
+    rows = [{**t.point, "score": t.score,
+             **{f"worst_{c}": (t.metrics[c].max() if t.metrics is not None else float("nan")) for c in cols}}
+            for t in trials]
     atomic_write_text(out.with_suffix(".trials.csv"), pd.DataFrame(rows).to_csv(index=False, float_format="%.6g"))
     atomic_write_text(out, yaml.safe_dump(preset, sort_keys=False, allow_unicode=True))
     print(f"best J = {best.score:.4f} at {best.point}; wrote {out}")

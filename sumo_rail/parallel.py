@@ -16,12 +16,18 @@ from sumo_rail.scenario import Scenario
 
 
 def _job(scenario: Scenario, portable, want: str):
+    from sumo_rail.errors import SumoError
     from sumo_rail.simulation import run
 
-    result = run(scenario, ControllerChoice.from_portable(portable))
-    if want == "metrics":
-        return result.metrics(), result.wall_time
-    return result
+    if want != "metrics":
+        return run(scenario, ControllerChoice.from_portable(portable))
+    try:
+        result = run(scenario, ControllerChoice.from_portable(portable))
+    except SumoError as exc:
+        # In a search a failed run (e.g. a train driven off the line) is a
+        # result, not a reason to stop: it scores as infeasible.
+        return None, str(exc)
+    return result.metrics(), result.wall_time
 
 
 def default_workers() -> int:
@@ -33,7 +39,8 @@ def run_many(jobs: Sequence[tuple[Scenario, ControllerChoice]], *, want: str = "
     """Run jobs, in parallel processes when ``workers > 1``; results in job order.
 
     ``want="metrics"`` returns ``(metrics DataFrame, wall time)`` per job
-    instead of the whole :class:`~sumo_rail.results.Result`.
+    instead of the whole :class:`~sumo_rail.results.Result`, and
+    ``(None, message)`` for a run SUMO could not finish.
     """
     workers = default_workers() if workers is None else workers
     payload = [(s, c.portable(), want) for s, c in jobs]

@@ -27,6 +27,7 @@ from typing import Any, Callable
 import numpy as np
 
 from sumo_rail.controllers.presets import ControllerChoice
+from sumo_rail.errors import SumoError
 from sumo_rail.parallel import run_many
 from sumo_rail.scenario import Scenario
 
@@ -96,7 +97,7 @@ def tune(s: Scenario, base: ControllerChoice, *, budget: int = 32, seed: int = 0
     def evaluate(points: list[dict[str, float]]) -> None:
         jobs = [(s, base.with_params(**to_params(key, p))) for p in points]
         for p, (m, _wall) in zip(points, run_many(jobs, want="metrics", workers=workers, on_done=on_done)):
-            trials.append(Trial(p, objective(m), m))
+            trials.append(Trial(p, objective(m) if m is not None else math.inf, m))
 
     n_random = max(1, (3 * budget) // 4)
     evaluate([dict(zip(names, np.exp(rng.uniform(lo, hi)).tolist())) for _ in range(n_random)])
@@ -120,7 +121,9 @@ def calibrate(s: Scenario, pid: ControllerChoice, target: float = 0.4, *, tol: f
     """
     def band(scale: float) -> float:
         sc = s.model_copy(update={"disturbance": s.disturbance.model_copy(update={"scale": scale})})
-        (m, _), = run_many([(sc, pid)], want="metrics", workers=1, on_done=on_done)
+        (m, msg), = run_many([(sc, pid)], want="metrics", workers=1, on_done=on_done)
+        if m is None:
+            raise SumoError(f"calibration run at scale {scale:.4g} failed: {msg}")
         return float(m["cruise_speed_error_max"].max())
 
     history = [(1.0, band(1.0))]

@@ -144,7 +144,8 @@ def comparison(results: Sequence["Result"], path: Path) -> Path:
     ylim_v = max(float(np.abs(r.series["e_dot"][r.cruise_mask()]).max()) if r.cruise_mask().any() else 0.1
                  for r in results) * 1.1
     after = [r.t >= r.scenario.metrics.transient for r in results]
-    ylim_x = max(float(np.abs(r.series["e"][a]).max()) for r, a in zip(results, after)) * 1.1
+    after = [a if a.any() else np.ones_like(a) for a in after]  # run shorter than the transient
+    ylim_x = max(max(float(np.abs(r.series["e"][a]).max()) for r, a in zip(results, after)) * 1.1, 1e-3)
     for col, r in enumerate(results):
         for i in range(r.n):
             axes[0, col].plot(r.t, r.series["e_dot"][:, i], lw=0.5)

@@ -66,7 +66,8 @@ def to_params(controller: str, point: dict[str, float]) -> dict[str, Any]:
 
 def objective(metrics) -> float:
     """The tuning objective of one run (see module docstring)."""
-    worst = metrics.max(numeric_only=True)
+    used = ["cruise_speed_error_max", "position_error_rms", "jerk_rms"]
+    worst = metrics[used].max(skipna=False)  # a NaN (no cruise, diverged run) must not be skipped
     j = worst["cruise_speed_error_max"] / SPEED_SCALE + worst["position_error_rms"] / POSITION_SCALE
     if not math.isfinite(j):
         return math.inf

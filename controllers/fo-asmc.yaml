@@ -1,23 +1,23 @@
 type: fo-asmc
 description: 'Tuned by ''sumo-rail tune'' on paper.yaml at disturbance scale 1.0,
-  budget 40, search seed 0: J = 0.5153 (cruise band 0.0468 m/s, position RMS 0.0478
-  m, jerk RMS 0.0281 m/s³)'
+  budget 64, search seed 0: J = 0.5081 (cruise band 0.0478 m/s, position RMS 0.0304
+  m, jerk RMS 0.0280 m/s³)'
 params:
-  lam: 0.041138759264000097
+  lam: 0.055643639995415085
   alpha: 0.9
-  k1: 17.185646642521235
-  k2: 0.00011863943946327844
+  k1: 15.95810116059604
+  k2: 0.00021558898615286752
   switching: sign
   boundary: 0.05
   adaptation: true
   mu:
-  - 0.016343470539179384
-  - 1.7370039897097867e-06
-  - 1.8461090335952672e-10
+  - 0.014372902055857647
+  - 1.5275695669951798e-06
+  - 1.6235195738071843e-10
   zeta:
-  - 0.06118651467586091
-  - 575.7039165851754
-  - 5416798.1511499155
+  - 0.0695753714951708
+  - 654.6346703980621
+  - 6159457.613775367
   theta0: null
   memory: soe
   horizon: 10000.0

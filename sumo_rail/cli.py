@@ -167,6 +167,8 @@ def cmd_tune(args) -> int:
 
     if args.budget < 1:
         raise ScenarioError("--budget must be at least 1")
+    if args.out.is_dir() or args.out.with_suffix(".trials.csv").is_dir():
+        raise ScenarioError(f"--out must be a file path, {args.out} is a folder")
     if args.scale < 0:
         raise ScenarioError("--scale must be non-negative")
     s = load_scenario(args.scenario, {k: v for k, v in _overrides(args).items() if k != "seed"})

@@ -55,7 +55,12 @@ def select(s: "Scenario", names: str | None) -> list[ControllerChoice]:
         raise ScenarioError("--controllers: give at least one controller")
     if len(set(wanted)) != len(wanted):
         raise ScenarioError("--controllers: a controller is listed twice")
-    return [resolve_controller(s, n) for n in wanted]
+    choices = [resolve_controller(s, n) for n in wanted]
+    labels = [c.label for c in choices]
+    dup = next((lab for lab in labels if labels.count(lab) > 1), None)
+    if dup is not None:
+        raise ScenarioError(f"--controllers: two entries resolve to the same label {dup!r}")
+    return choices
 
 
 def figures(results: list["Result"], main: list["Result"], folder: Path) -> list[Path]:
@@ -69,7 +74,7 @@ def figures(results: list["Result"], main: list["Result"], folder: Path) -> list
         paths.append(plotting.vx(r, folder / vx, title=f"V–X curves, {r.controller}"))
         paths.append(plotting.position_error(r, folder / pe, title=f"Position error, {r.controller}"))
     paths.append(plotting.comparison(main, folder / "comparison.png"))
-    extra = [r for r in results if r not in main]
+    extra = results[len(main):]
     if extra:
         paths.append(plotting.comparison([main[-1], *extra], folder / "comparison_ablation.png"))
     return paths

@@ -24,9 +24,12 @@ class OutputDir:
         if self.target.exists() and not self.target.is_dir():
             raise ScenarioError(f"output path exists and is not a folder: {self.target}")
         self.staging: Path | None = None
+        self._made: list[Path] = []
 
     def __enter__(self) -> Path:
         parent = self.target.resolve().parent
+        # Folders made here are removed again if the run fails.
+        self._made = [p for p in (parent, *parent.parents) if not p.exists()]
         try:
             parent.mkdir(parents=True, exist_ok=True)
             self.staging = Path(tempfile.mkdtemp(prefix=f".{self.target.name}.partial-", dir=parent))
@@ -45,6 +48,12 @@ class OutputDir:
         finally:
             if self.staging is not None and self.staging.exists():
                 shutil.rmtree(self.staging, ignore_errors=True)
+            if exc_type is not None:
+                for folder in self._made:  # innermost first
+                    try:
+                        folder.rmdir()
+                    except OSError:
+                        break
 
     def _commit(self) -> None:
         assert self.staging is not None

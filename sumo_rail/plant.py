@@ -112,6 +112,8 @@ class Plant:
         self._d = disturbance
         self._gradient = gradient
         n = x0.shape[0]
+        self._u_min = np.full(n, -model.brake_max)
+        self._zeros = np.zeros(n)
         self.x = np.array(x0, dtype=float)
         self.v = np.zeros(n)
         self.f = np.zeros(n)
@@ -120,20 +122,24 @@ class Plant:
         self.w = np.zeros(n)
         self.r = np.zeros(n)
 
-    def envelope(self) -> tuple[float, np.ndarray]:
-        """Admissible command range ``[-B_max, traction_limit(v)]`` [N/kN]."""
-        return -self.model.brake_max, self.model.traction_limit(self.v)
+    def envelope(self) -> tuple[np.ndarray, np.ndarray]:
+        """Admissible command range ``[-B_max, traction_limit(v)]`` [N/kN] at the current speed."""
+        return self._u_min, self.model.traction_limit(self.v)
 
-    def step(self, u: np.ndarray) -> np.ndarray:
-        """Advance one simulation step under command ``u`` [N/kN]; return new speeds."""
-        m = self.model
+    def step(self, u: np.ndarray, u_max: np.ndarray | None = None) -> np.ndarray:
+        """Advance one simulation step under command ``u`` [N/kN]; return new speeds.
+
+        ``u_max`` is the traction limit at the current speed when the caller
+        already has it (from :meth:`envelope`); the command is clipped to the
+        envelope either way.
+        """
         k = self.k
-        u = np.clip(u, -m.brake_max, m.traction_limit(self.v))
+        u = np.clip(u, self._u_min, self.model.traction_limit(self.v) if u_max is None else u_max)
         a_true = self._davis[0, k]
         b_true = self._davis[1, k]
         c_true = self._davis[2, k]
         d = self._d[k]
-        r = self._gradient(self.x) if self._gradient is not None else 0.0
+        r = self._gradient(self.x) if self._gradient is not None else self._zeros
         v, f = self.v, self.f
         for _ in range(self.substeps):
             f = u + (f - u) * self._lag
@@ -141,7 +147,7 @@ class Plant:
             v = np.maximum(v + self.h * self._xi * (f - w - r - d), 0.0)
         self.v, self.f = v, f
         self.w = w
-        self.r = r if isinstance(r, np.ndarray) else np.full_like(v, r)
+        self.r = r
         self.x = self.x + v * self.dt
         self.k = k + 1
         return v

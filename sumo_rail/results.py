@@ -35,7 +35,7 @@ METRIC_COLUMNS = ("controller", "train", "cruise_speed_error_max", "position_err
                   "min_spacing_margin", "overspeed_s", "overspeed_max", "collisions")
 
 
-@dataclass
+@dataclass(eq=False)
 class Result:
     """Everything one run produced.
 

@@ -17,6 +17,10 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from sumo_rail.errors import ScenarioError
 
 
+#: [m] smallest gap between consecutive trains at insertion (SUMO needs room to insert).
+MIN_GAP = 10.0
+
+
 class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
 
@@ -138,7 +142,7 @@ class Scenario(Strict):
 
     name: str = "scenario"
     network: Path
-    route: list[str] | None = None
+    route: list[str] | None = Field(None, min_length=1)
     duration: float = Field(gt=0, le=7 * 86400, description="[s]")
     step_length: float = Field(0.1, gt=0, le=1, description="[s] SUMO step")
     control_period: float = Field(0.1, gt=0, le=10, description="[s] multiple of step_length")
@@ -159,6 +163,12 @@ class Scenario(Strict):
 
     @model_validator(mode="after")
     def _periods(self):
+        ms = self.step_length * 1000.0
+        if abs(ms - round(ms)) > 1e-9 or round(ms) < 1:
+            # SUMO keeps time in whole milliseconds and would silently round the step.
+            raise ValueError(f"step_length ({self.step_length}) must be a whole number of milliseconds")
+        if self.duration < self.control_period:
+            raise ValueError(f"duration ({self.duration}) must be at least one control period ({self.control_period})")
         ratio = self.control_period / self.step_length
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ValueError(f"control_period ({self.control_period}) must be a whole multiple of "
@@ -236,6 +246,12 @@ def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> 
         data["network"] = _resolve(base, data["network"])
     if isinstance(data.get("controllers"), dict):
         data["controllers"] = {k: _resolve(base, v) for k, v in data["controllers"].items()}
+    ctrl = data.get("controller")
+    if isinstance(ctrl, str) and ctrl.endswith((".yaml", ".yml")):
+        data["controller"] = _resolve(base, ctrl)
+    elif isinstance(ctrl, str) and ".py:" in ctrl:
+        file, _, attr = ctrl.rpartition(":")
+        data["controller"] = f"{_resolve(base, file)}:{attr}"
     try:
         scenario = validate_mapping(Scenario, data)
     except ValidationError as exc:
@@ -276,9 +292,28 @@ def check_against_network(s: Scenario, source: str) -> None:
         raise ScenarioError(f"{source}: formation.last_position: the last train ({length:.0f} m) "
                             f"does not fit behind {f.last_position:.0f} m")
     lead = f.last_position + (f.count - 1) * f.spacing
-    if not lead < s.reference.stop_at <= line.length:
+    # SUMO removes a train whose front reaches the end of its route: keep a run-out.
+    run_out = 200.0
+    if not lead < s.reference.stop_at <= line.length - run_out:
         raise ScenarioError(f"{source}: reference.stop_at: must lie between the leader's start ({lead:.0f} m) "
-                            f"and the end of the line ({line.length:.0f} m)")
+                            f"and {run_out:.0f} m before the end of the line ({line.length:.0f} m)")
+    if f.count > 1 and f.spacing - length - 2 * f.initial_position_error < MIN_GAP:
+        raise ScenarioError(f"{source}: formation.spacing: {f.spacing:.0f} m leaves less than {MIN_GAP:.0f} m "
+                            f"between {length:.0f} m trains (with ±{f.initial_position_error:g} m initial error)")
+    max_speed = s.train.max_speed or model.max_speed
+    if s.reference.max_speed is not None and s.reference.max_speed > max_speed:
+        raise ScenarioError(f"{source}: reference.max_speed: above the train's maximum speed ({max_speed:g} m/s)")
+    from sumo_rail.topology import make_topology
+
+    try:
+        make_topology(s.topology.preset, f.count, s.topology.pinned, s.topology.adjacency)
+    except (ScenarioError, ValueError) as exc:
+        raise ScenarioError(f"{source}: topology: {exc}") from None
+    for i, r in enumerate(s.speed_restrictions):
+        if r.start >= s.duration:
+            raise ScenarioError(f"{source}: speed_restrictions.{i}.start: after the end of the run ({s.duration:g} s)")
+    if s.controller.endswith((".yaml", ".yml")) and not Path(s.controller).is_file():
+        raise ScenarioError(f"{source}: controller: file not found: {s.controller}")
     for name in s.controllers:
         if not s.controllers[name].is_file():
             raise ScenarioError(f"{source}: controllers.{name}: file not found: {s.controllers[name]}")

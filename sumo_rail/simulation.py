@@ -86,7 +86,7 @@ def prepare(s: Scenario) -> Setup:
     davis = davis_series(model.davis, var, n, s.step_length, steps, rng_res)
     planner = Planner(line, n=n, spacing=f.spacing, train_length=model.length, accel=s.reference.accel,
                       decel=s.reference.decel, x0=lead, stop_at=s.reference.stop_at, dt=s.step_length,
-                      steps=steps, max_speed=s.reference.max_speed or np.inf)
+                      steps=steps, max_speed=min(s.reference.max_speed or np.inf, model.max_speed))
     return Setup(s, line, model, topo, x0, slots, davis, dist, planner, planner.plan())
 
 
@@ -163,7 +163,7 @@ def _loop(setup: Setup, choice: ControllerChoice, progress, sumo_options) -> Res
     buf_len = delay + 1
     msg = np.empty((buf_len, 3, n))  # ring buffer of (x, v, a) messages
     grade_on = s.feedforward_grade and not line.is_flat
-    gradient = (lambda x: line.gradient_at(x)) if not line.is_flat else None
+    gradient = None if line.is_flat else line.gradient_at
     zeros = np.zeros(n)
     slots = setup.slots
 
@@ -217,7 +217,7 @@ def _loop(setup: Setup, choice: ControllerChoice, progress, sumo_options) -> Res
                 u_min, u_max = plant.envelope()
                 obs = Observation(t=row * dtc, eps=eps, eps_dot=eps_dot, v=v, nu=nu,
                                   grade=line.gradient_at(x) if grade_on else zeros,
-                                  u_min=np.full(n, u_min), u_max=u_max)
+                                  u_min=u_min, u_max=u_max)
                 u = ctrl.step(obs)
                 r_ = rec
                 r_["x"][row], r_["v"][row], r_["x_ref"][row] = x, v, x_ref
@@ -229,7 +229,7 @@ def _loop(setup: Setup, choice: ControllerChoice, progress, sumo_options) -> Res
                     if key not in state_rec:
                         state_rec[key] = np.full((rows, n), np.nan)
                     state_rec[key][row] = val
-                v_new = plant.step(u)
+                v_new = plant.step(u, u_max)
                 r_["w"][row], r_["r"][row] = plant.w, plant.r
             else:
                 v_new = plant.step(u)

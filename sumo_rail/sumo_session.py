@@ -127,6 +127,9 @@ class SumoSession:
             raise SumoError("SUMO failed to start: " + (" ".join(reasons) or failure))
         _ACTIVE = True
         self._ls = ls
+        if abs(ls.simulation.getDeltaT() - self.step_length) > 1e-12:
+            self.close()
+            raise SumoError(f"SUMO runs with step {ls.simulation.getDeltaT()} s, not the requested {self.step_length} s")
         return self
 
     def close(self) -> None:
@@ -159,7 +162,8 @@ class SumoSession:
                 ls.vehicletype.copy("DEFAULT_RAILTYPE", vtype)
             ls.vehicletype.setVehicleClass(vtype, "rail_fast")
             ls.vehicletype.setLength(vtype, model.length)
-            # Above line speed: SUMO caps commanded speeds at the type's maxSpeed.
+            # Above line speed (the rail_fast default, 91.67 m/s, is below it). With speed
+            # mode 0 SUMO does not cap commanded speeds at it; the planner does.
             ls.vehicletype.setMaxSpeed(vtype, model.max_speed)
             ls.vehicletype.setAccel(vtype, 1.0)
             ls.vehicletype.setDecel(vtype, 1.0)

@@ -114,7 +114,7 @@ def test_envelope_method() -> None:
     p = constant_plant(CRH, 2, dt=1.0, substeps=1, steps=1)
     p.v = np.array([0.0, 97.0])
     lo, hi = p.envelope()
-    assert lo == -CRH.brake_max
+    np.testing.assert_array_equal(lo, [-CRH.brake_max] * 2)
     np.testing.assert_allclose(hi, [60.0, 9600e3 / (365 * 9.81 * 97.0)], rtol=1e-13)
 
 

@@ -35,6 +35,8 @@ def available() -> list[str]:
 
 def _load_entry(spec: str, base_dir: Path | None) -> type[Controller]:
     target, _, attr = spec.rpartition(":")
+    if not target or not attr:
+        raise ScenarioError(f"controller {spec!r}: expected 'module:Class' or 'path/file.py:Class'")
     if target.endswith(".py"):
         path = Path(target)
         if not path.is_absolute() and base_dir is not None:
@@ -51,8 +53,8 @@ def _load_entry(spec: str, base_dir: Path | None) -> type[Controller]:
     else:
         try:
             module = importlib.import_module(target)
-        except ImportError as exc:
-            raise ScenarioError(f"cannot import controller module {target!r}: {exc}") from None
+        except Exception as exc:  # ImportError, or whatever the module raises at import
+            raise ScenarioError(f"cannot import controller module {target!r}: {type(exc).__name__}: {exc}") from None
     cls = getattr(module, attr, None)
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
         raise ScenarioError(f"{spec!r} does not name a sumo_rail Controller subclass")

@@ -47,4 +47,4 @@ class PID(Controller):
         return u
 
     def state(self) -> dict[str, np.ndarray]:
-        return {"integral": self._integral.copy()}
+        return {"integral": self._integral}  # replaced, never mutated in place

@@ -133,10 +133,15 @@ def read_line(net_file: str | Path, route: list[str] | None = None) -> Line:
         lane = edge.find("lane")
         if lane is None:
             continue
-        length = float(lane.get("length"))
-        z0, z1 = _shape_z(lane.get("shape", "0,0"))
+        try:
+            length = float(lane.get("length"))
+            speed = float(lane.get("speed"))
+            z0, z1 = _shape_z(lane.get("shape", "0,0"))
+        except (TypeError, ValueError, IndexError):
+            raise ScenarioError(f"network {path}: edge {edge.get('id')!r} has a lane without a numeric "
+                                "length, speed or shape") from None
         grad = 1000.0 * (z1 - z0) / length if length > 0 else 0.0
-        info[edge.get("id")] = (edge.get("from"), edge.get("to"), length, float(lane.get("speed")), grad)
+        info[edge.get("id")] = (edge.get("from"), edge.get("to"), length, speed, grad)
     if not info:
         raise ScenarioError(f"network {path} has no edges")
 

@@ -34,6 +34,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", type=Path, help="results folder (timeseries.parquet, summary.csv, figures/ …)")
     r.add_argument("--seed", type=int, help="override the scenario's seed")
     r.add_argument("--duration", type=float, help="override the scenario's duration [s]")
+    r.add_argument("--disturbance-scale", type=float, help="override disturbance.scale")
     r.add_argument("--sumo-output", action="store_true", help="also write SUMO's fcd.xml and tripinfo.xml")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -44,6 +45,7 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--out", type=Path, required=False, help="results folder")
     c.add_argument("--seed", type=int)
     c.add_argument("--duration", type=float)
+    c.add_argument("--disturbance-scale", type=float, help="override disturbance.scale")
     c.add_argument("--ablation", action="store_true", help="also run the FO-ASMC ablation variants")
     c.add_argument("--quiet", action="store_true")
 
@@ -85,6 +87,16 @@ def _overrides(args) -> dict:
     return out
 
 
+def _apply_scale(s, args):
+    """``--disturbance-scale`` replaces the scenario's calibrated scale."""
+    scale = getattr(args, "disturbance_scale", None)
+    if scale is None:
+        return s
+    if not scale >= 0:
+        raise ScenarioError("--disturbance-scale must be non-negative")
+    return s.model_copy(update={"disturbance": s.disturbance.model_copy(update={"scale": scale})})
+
+
 def _progress(total: int, desc: str, quiet: bool):
     from tqdm import tqdm
 
@@ -98,7 +110,7 @@ def cmd_run(args) -> int:
     from sumo_rail.scenario import load_scenario
     from sumo_rail.simulation import run
 
-    s = load_scenario(args.scenario, _overrides(args))
+    s = _apply_scale(load_scenario(args.scenario, _overrides(args)), args)
     choice = resolve_controller(s, args.controller)
     if args.sumo_output and args.out is None:
         raise ScenarioError("--sumo-output needs --out")
@@ -154,7 +166,7 @@ def cmd_net(args) -> int:
 def cmd_compare(args) -> int:
     from sumo_rail.compare import cmd_compare as impl
 
-    return impl(args, _overrides(args), _progress)
+    return impl(args, _overrides(args), _progress, _apply_scale)
 
 
 def cmd_tune(args) -> int:

@@ -30,7 +30,7 @@ ABLATION = (
 PAPER_BANDS = {"pid": (0.4, 10.0), "smc": (0.3, 0.5), "fo-asmc": (0.1, 0.0)}
 
 SUMMARY_AGG = {
-    "cruise_speed_error_max": "max", "position_error_max": "max", "position_error_rms": "max",
+    "cruise_speed_error_max": "max", "cruise_speed_error_settled": "max", "position_error_max": "max", "position_error_rms": "max",
     "speed_error_rms": "max", "chattering": "max", "chatter_share": "max", "jerk_rms": "max",
     "energy": "sum", "min_spacing_margin": "min", "overspeed_s": "max", "overspeed_max": "max",
     "collisions": "sum",
@@ -88,13 +88,14 @@ def report(s: "Scenario", results: list["Result"], metrics: "pd.DataFrame", fig_
              f"disturbance scale {s.disturbance.scale:g}, topology {s.topology.preset or 'matrix'} "
              f"(pinned {s.topology.pinned}), neighbour delay {s.topology.delay} period(s). "
              "Metrics: worst train (energy and collisions: sum over trains); definitions in docs/metrics.md.", "",
-             "| controller | cruise band [m/s] | pos. error max [m] | pos. error RMS [m] | speed RMS [m/s] | "
+             "| controller | cruise band [m/s] | settled cruise band [m/s] | pos. error max [m] | pos. error RMS [m] | speed RMS [m/s] | "
              "chattering [N/kN/s] | HF share | jerk RMS [m/s³] | energy [kWh] | min spacing margin [m] | "
              "overspeed [s] | collisions | wall [s] |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     walls = {r.controller: r.wall_time for r in results}
     for name, row in summary.iterrows():
-        lines.append(f"| {name} | {row.cruise_speed_error_max:.3f} | {row.position_error_max:.3f} | "
+        lines.append(f"| {name} | {row.cruise_speed_error_max:.3f} | {row.cruise_speed_error_settled:.3f} | "
+                     f"{row.position_error_max:.3f} | "
                      f"{row.position_error_rms:.3f} | {row.speed_error_rms:.3f} | {row.chattering:.3f} | "
                      f"{row.chatter_share:.3f} | {row.jerk_rms:.4f} | {row.energy:.0f} | "
                      f"{row.min_spacing_margin:.0f} | {row.overspeed_s:.0f} | {int(row.collisions)} | "
@@ -143,7 +144,7 @@ def _verdicts(summary: "pd.DataFrame") -> list[str]:
     return out
 
 
-def cmd_compare(args, overrides: dict, progress) -> int:
+def cmd_compare(args, overrides: dict, progress, apply_scale) -> int:
     import pandas as pd
 
     from sumo_rail.export import write_run
@@ -151,7 +152,7 @@ def cmd_compare(args, overrides: dict, progress) -> int:
     from sumo_rail.parallel import run_many
     from sumo_rail.scenario import load_scenario
 
-    s = load_scenario(args.scenario, overrides)
+    s = apply_scale(load_scenario(args.scenario, overrides), args)
     main = select(s, args.controllers)
     notes: dict[str, str] = {}
     choices = list(main)

@@ -30,7 +30,7 @@ UNITS = {
     "spacing": "m", "e": "m", "e_dot": "m/s", "eps": "m", "eps_dot": "m/s", "a": "m/s²", "x_plant": "m",
 }
 
-METRIC_COLUMNS = ("controller", "train", "cruise_speed_error_max", "position_error_max", "speed_error_rms",
+METRIC_COLUMNS = ("controller", "train", "cruise_speed_error_max", "cruise_speed_error_settled", "position_error_max", "speed_error_rms",
                   "position_error_rms", "chattering", "chatter_share", "jerk_rms", "energy",
                   "min_spacing_margin", "overspeed_s", "overspeed_max", "collisions")
 
@@ -110,6 +110,16 @@ class Result:
         a_ref = self.series["a_ref"][:, 0]
         return (np.abs(v_ref - v_ref.max()) < 1e-6) & (np.abs(a_ref) < 1e-9)
 
+    def settled_cruise_mask(self) -> np.ndarray:
+        """Cruise instants at least ``metrics.cruise_settle`` seconds after each entry into cruise."""
+        cruise = self.cruise_mask()
+        entry = np.flatnonzero(cruise & ~np.concatenate(([False], cruise[:-1])))
+        last_entry = np.full(cruise.size, -1)
+        last_entry[entry] = entry
+        last_entry = np.maximum.accumulate(last_entry)
+        since = (np.arange(cruise.size) - last_entry) * self.dt
+        return cruise & (since >= self.scenario.metrics.cruise_settle)
+
     def metrics(self) -> "pd.DataFrame":
         """Per-train metrics, definitions in ``docs/metrics.md``."""
         import pandas as pd
@@ -117,6 +127,7 @@ class Result:
         s = self.series
         dt = self.dt
         cruise = self.cruise_mask()
+        settled = self.settled_cruise_mask()
         after = self.t >= self.scenario.metrics.transient
         weight_kn = self.model.mass * self.model.g
         f_c = self.scenario.metrics.chatter_frequency
@@ -133,6 +144,7 @@ class Result:
                 "controller": self.controller,
                 "train": vid,
                 "cruise_speed_error_max": float(np.abs(e_dot[cruise]).max()) if cruise.any() else np.nan,
+                "cruise_speed_error_settled": float(np.abs(e_dot[settled]).max()) if settled.any() else np.nan,
                 "position_error_max": float(np.abs(e[after]).max()) if after.any() else np.nan,
                 "speed_error_rms": float(np.sqrt(np.mean(e_dot**2))),
                 "position_error_rms": float(np.sqrt(np.mean(e[after] ** 2))) if after.any() else np.nan,

@@ -130,6 +130,7 @@ class SafetySpec(Strict):
 class MetricsSpec(Strict):
     transient: float = Field(100.0, ge=0, description="[s] start transient excluded from position-error metrics")
     chatter_frequency: float = Field(0.5, gt=0, description="[Hz] spectral share of the force above this")
+    cruise_settle: float = Field(60.0, ge=0, description="[s] entry transient excluded from the settled cruise band")
 
 
 class PlantSpec(Strict):

@@ -126,3 +126,69 @@ def test_net_build_rebuilds_paper_network(tmp_path):
     proc = _cli("net", "build", str(folder))
     assert proc.returncode == 0, proc.stderr
     assert (folder / "paper.net.xml").exists() and "3 edges" in proc.stdout
+
+
+MORE_BAD = {
+    "step not whole ms": ("step_length: 0.1234\ncontrol_period: 0.1234\n", "whole number of milliseconds"),
+    "stop at line end": ("reference: {stop_at: 372000}\n", "before the end of the line"),
+    "trains overlap": ("formation: {spacing: 210}\n", "formation.spacing"),
+    "duration below period": ("duration: 0.05\n", "at least one control period"),
+    "empty route": ("route: []\n", "route"),
+    "ragged adjacency": ("topology: {adjacency: [[0, 1], [1]]}\n", "topology"),
+    "adjacency wrong size": ("topology: {adjacency: [[0, 1], [1, 0]]}\n", "topology"),
+    "restriction after end": ("speed_restrictions: [{edges: [tsr170-180], speed: 50, start: 99999}]\n", "after the end"),
+    "bad module spec": ("controller: ':'\n", "module:Class"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MORE_BAD))
+def test_more_bad_input_exit_2(case, tmp_path):
+    extra, expected = MORE_BAD[case]
+    base = {"network": str(PAPER_NET), "duration": 10.0, "reference": {"stop_at": 300000.0}}
+    data = {**base, **yaml.safe_load(extra)}
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.safe_dump(data))
+    proc = _cli("validate", str(p))
+    assert proc.returncode == 2, proc.stderr
+    assert expected in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_disturbance_scale_flag_overrides(short_paper, tmp_path):
+    out = tmp_path / "r"
+    assert main(["run", str(short_paper), "--out", str(out), "--disturbance-scale", "0", "--quiet",
+                 "--no-figures"]) == 0
+    df = pd.read_parquet(out / "timeseries.parquet")
+    assert (df["d"] == 0).all()
+    assert yaml.safe_load((out / "scenario.resolved.yaml").read_text())["disturbance"]["scale"] == 0
+
+
+def test_failed_run_leaves_no_new_folders(tmp_path, monkeypatch):
+    import sumo_rail.sumo_session as ss
+    from sumo_rail import cli
+
+    p = write_scenario(tmp_path, f"""
+        network: {PAPER_NET}
+        duration: 10
+        reference: {{stop_at: 300000}}
+        """)
+
+    def boom(self, *a, **k):
+        raise ss.SumoError("injected failure")
+
+    monkeypatch.setattr(ss.SumoSession, "add_trains", boom)
+    assert cli.main(["run", str(p), "--out", str(tmp_path / "a" / "b" / "out"), "--quiet"]) == 1
+    assert not (tmp_path / "a").exists()
+
+
+def test_relative_controller_path_resolved_against_scenario(tmp_path):
+    sub = tmp_path / "sc"
+    sub.mkdir()
+    (tmp_path / "mypid.yaml").write_text("type: pid\nparams: {kp: 3.0}\n")
+    p = write_scenario(sub, f"""
+        network: {PAPER_NET}
+        duration: 10
+        reference: {{stop_at: 300000}}
+        controller: ../mypid.yaml
+        """)
+    proc = _cli("validate", str(p), cwd=Path("/"))
+    assert proc.returncode == 0, proc.stderr

@@ -114,3 +114,25 @@ def test_timed_restriction_lowers_limit_and_replans(tmp_path):
     # at 50 s the reference (8 m/s) may not exceed 10 m/s while the TSR holds
     assert vr[(t >= 50) & (t < 150)].max() <= 10 + 1e-9
     assert vr[t >= 190].min() > 10.5  # accelerating again after the TSR is lifted
+
+
+def test_settled_cruise_mask_drops_entry_transient(short_paper):
+    from sumo_rail.results import Result
+
+    s = load_scenario(short_paper)
+    r = run(s, "pid")
+    # Fake a reference that enters cruise at row 100 and again at row 400.
+    v = np.zeros(600)
+    v[100:300] = 10.0
+    v[400:] = 10.0
+    r.series["v_ref"] = np.repeat(v[:, None], 5, axis=1)
+    r.series["a_ref"] = np.zeros((600, 5))
+    settle = s.metrics.cruise_settle  # 60 s = 600 rows > the segments here
+    mask = r.settled_cruise_mask()
+    assert not mask.any() and settle == 60.0
+    r.scenario = s.model_copy(update={"metrics": s.metrics.model_copy(update={"cruise_settle": 5.0})})
+    mask = Result.settled_cruise_mask(r)
+    expect = np.zeros(600, bool)
+    expect[150:300] = True
+    expect[450:] = True
+    np.testing.assert_array_equal(mask, expect)

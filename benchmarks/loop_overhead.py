@@ -60,7 +60,7 @@ def main() -> None:
     b = min(bare(a.duration) for _ in range(3))
     f = min(full(a.duration, a.controller) for _ in range(3))
     print(f"bare libsumo loop : {b:7.1f} µs/step")
-    print(f"sumo-rail ({a.controller:7s}): {f:7.1f} µs/step  (includes setup: SUMO start, planning, disturbance)")
+    print(f"sumo-rail ({a.controller:7s}): {f:7.1f} µs/step  (SUMO start and insertion included)")
     print(f"ratio             : {f / b:7.2f}×")
 
 

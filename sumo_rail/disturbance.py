@@ -56,31 +56,36 @@ class ResistanceVariation:
 
 def disturbance_series(model: DisturbanceModel, n: int, dt: float, steps: int,
                        rng: np.random.Generator) -> np.ndarray:
-    """``d[k, i]`` [N/kN] at ``t = k·dt`` for ``k = 0..steps``."""
+    """``d[k, i]`` [N/kN] at ``t = k·dt`` for ``k = 0..steps``.
+
+    Prefix-consistent: each part and each train draws from its own stream,
+    and gusts arrive one by one, so a shorter run sees exactly the first part
+    of a longer run's disturbance (same seed).
+    """
     m = 1 if model.common else n
+    phase_rng, noise_rng, *gust_rngs = rng.spawn(2 + m)
     t = np.arange(steps + 1) * dt
     d = np.full((steps + 1, m), model.offset, dtype=float)
     for s in model.sinusoids:
-        phase = rng.uniform(0.0, 2 * np.pi, m) if s.phase is None else np.full(m, s.phase)
+        phase = phase_rng.uniform(0.0, 2 * np.pi, m) if s.phase is None else np.full(m, s.phase)
         d += s.amplitude * np.sin(2 * np.pi * t[:, None] / s.period + phase)
     if model.gusts is not None and model.gusts.rate > 0:
         g = model.gusts
-        horizon = t[-1]
         width = max(int(round(g.duration / dt)), 1)
         pulse = 0.5 * (1 - np.cos(2 * np.pi * np.arange(width) / width))
-        for i in range(m):
-            count = rng.poisson(g.rate * horizon)
-            starts = np.sort(rng.uniform(0.0, horizon, count))
-            amps = g.amplitude * rng.uniform(0.5, 1.0, count) * rng.choice((-1.0, 1.0), count)
-            for t0, amp in zip(starts, amps):
+        for i, grng in enumerate(gust_rngs):
+            t0 = grng.exponential(1.0 / g.rate)
+            while t0 < t[-1]:
+                amp = g.amplitude * grng.uniform(0.5, 1.0) * (1.0 if grng.random() < 0.5 else -1.0)
                 k0 = int(t0 / dt)
                 k1 = min(k0 + width, steps + 1)
                 d[k0:k1, i] += amp * pulse[: k1 - k0]
+                t0 += grng.exponential(1.0 / g.rate)
     if model.noise is not None and model.noise.std > 0:
         nz = model.noise
         rho = np.exp(-2 * np.pi * nz.bandwidth * dt)
         kick = nz.std * np.sqrt(1 - rho**2)
-        white = rng.standard_normal((steps + 1, m))
+        white = noise_rng.standard_normal((steps + 1, m))
         y = np.empty((steps + 1, m))
         y[0] = nz.std * white[0]
         # Exact discretisation of an Ornstein–Uhlenbeck process (stationary from t=0).

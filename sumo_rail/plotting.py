@@ -45,84 +45,73 @@ def reference(result: "Result", path: Path) -> Path:
     return _save(fig, path)
 
 
+def _per_train(result: "Result", y: str, *, xlabel: str, ylabel: str, title: str, along_line: bool = False,
+               lw: float = 0.8, size: tuple[float, float] = (8, 4.5), legend: str = "best"):
+    """One line per train of ``series[y]`` against time (or line position [km])."""
+    plt = _plt()
+    s = result.series
+    fig, ax = plt.subplots(figsize=size)
+    for i, vid in enumerate(result.ids):
+        x = s["x"][:, i] / 1000 if along_line else result.t
+        ax.plot(x, s[y][:, i], lw=lw, label=vid)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc=legend, ncol=len(result.ids), fontsize=8)
+    return fig, ax
+
+
+def _zoom(ax, bounds: list[float], title: str):
+    ins = ax.inset_axes(bounds)
+    ins.set_title(title, fontsize=7)
+    ins.tick_params(labelsize=6)
+    ins.grid(alpha=0.3)
+    return ins
+
+
 def disturbance(result: "Result", path: Path) -> Path:
     """Fig. 4: external disturbance per train."""
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(8, 4))
-    for i, vid in enumerate(result.ids):
-        ax.plot(result.t, result.series["d"][:, i], lw=0.7, label=vid)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("d [N/kN]")
-    ax.set_title("External disturbance")
-    ax.legend(ncol=len(result.ids), fontsize=8)
-    ax.grid(alpha=0.3)
+    fig, _ = _per_train(result, "d", xlabel="t [s]", ylabel="d [N/kN]", title="External disturbance",
+                        lw=0.7, size=(8, 4))
     return _save(fig, path)
 
 
 def vx(result: "Result", path: Path, title: str | None = None) -> Path:
     """Figs. 5–7: speed against position for every train, with a zoom on the cruise phase."""
-    plt = _plt()
     s = result.series
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    for i, vid in enumerate(result.ids):
-        ax.plot(s["x"][:, i] / 1000, s["v"][:, i], lw=0.8, label=vid)
-    ax.set_xlabel("x [km]")
-    ax.set_ylabel("v [m/s]")
-    ax.set_title(title or f"V–X curves, {result.controller}")
-    ax.grid(alpha=0.3)
-    ax.legend(loc="lower center", ncol=len(result.ids), fontsize=8)
+    fig, ax = _per_train(result, "v", xlabel="x [km]", ylabel="v [m/s]", along_line=True,
+                         title=title or f"V–X curves, {result.controller}", legend="lower center")
     cruise = result.cruise_mask()
     if cruise.any():
-        k = np.nonzero(cruise)[0]
-        # Zoom on the first 300 s of the first cruise phase of the leader.
-        k = k[: int(300 / result.dt)]
-        ins = ax.inset_axes([0.35, 0.12, 0.35, 0.38])
-        vline = s["v_ref"][k[0], 0]
+        # Zoom on the first 300 s of the first cruise phase, against train 1's position.
+        k = np.nonzero(cruise)[0][: int(300 / result.dt)]
+        ins = _zoom(ax, [0.35, 0.12, 0.35, 0.38], "cruise (zoom, speeds vs train 1 position)")
         for i in range(result.n):
             ins.plot(s["x"][k, 0] / 1000, s["v"][k, i], lw=0.6)
+        vline = s["v_ref"][k[0], 0]
         band = max(0.5, float(np.abs(s["e_dot"][k]).max()) * 1.1)
         ins.set_ylim(vline - band, vline + band)
-        ins.set_title("cruise (zoom, speeds vs train 1 position)", fontsize=7)
-        ins.tick_params(labelsize=6)
-        ins.grid(alpha=0.3)
     return _save(fig, path)
 
 
 def position_error(result: "Result", path: Path, title: str | None = None) -> Path:
     """Figs. 8–10: position error per train, with a zoom after the start transient."""
-    plt = _plt()
     s = result.series
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    for i, vid in enumerate(result.ids):
-        ax.plot(result.t, s["e"][:, i], lw=0.8, label=vid)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("e = x − x_ref [m]")
-    ax.set_title(title or f"Position error, {result.controller}")
-    ax.grid(alpha=0.3)
-    ax.legend(ncol=len(result.ids), fontsize=8)
+    fig, ax = _per_train(result, "e", xlabel="t [s]", ylabel="e = x − x_ref [m]",
+                         title=title or f"Position error, {result.controller}", legend="lower left")
     after = result.t >= result.scenario.metrics.transient
     if after.any():
-        ins = ax.inset_axes([0.55, 0.62, 0.42, 0.33])
         k = np.nonzero(after)[0][: int(600 / result.dt)]
+        ins = _zoom(ax, [0.55, 0.62, 0.42, 0.33], "after the start transient (zoom)")
         for i in range(result.n):
             ins.plot(result.t[k], s["e"][k, i], lw=0.6)
-        ins.set_title("after the start transient (zoom)", fontsize=7)
-        ins.tick_params(labelsize=6)
-        ins.grid(alpha=0.3)
     return _save(fig, path)
 
 
 def speed_error(result: "Result", path: Path) -> Path:
-    plt = _plt()
-    s = result.series
-    fig, ax = plt.subplots(figsize=(8, 4))
-    for i, vid in enumerate(result.ids):
-        ax.plot(result.t, s["e_dot"][:, i], lw=0.6, label=vid)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("ė = v − v_ref [m/s]")
-    ax.set_title(f"Speed error, {result.controller}")
-    ax.legend(ncol=len(result.ids), fontsize=8)
-    ax.grid(alpha=0.3)
+    fig, _ = _per_train(result, "e_dot", xlabel="t [s]", ylabel="ė = v − v_ref [m/s]",
+                        title=f"Speed error, {result.controller}", lw=0.6, size=(8, 4))
     return _save(fig, path)
 
 

@@ -112,9 +112,10 @@ def test_sumo_failure_is_exit_1_and_nothing_written(tmp_path, monkeypatch):
         raise ss.SumoError("injected failure")
 
     monkeypatch.setattr(ss.SumoSession, "add_trains", boom)
-    out = tmp_path / "out"
+    out = tmp_path / "new" / "deeper" / "out"
     assert cli.main(["run", str(p), "--out", str(out), "--quiet"]) == 1
-    assert not out.exists() and not list(tmp_path.glob(".out.partial-*"))
+    # no results, no staging folder, and no parent folders left behind
+    assert not (tmp_path / "new").exists() and not list(tmp_path.rglob(".out.partial-*"))
 
 
 def test_net_build_rebuilds_paper_network(tmp_path):
@@ -160,24 +161,6 @@ def test_disturbance_scale_flag_overrides(short_paper, tmp_path):
     df = pd.read_parquet(out / "timeseries.parquet")
     assert (df["d"] == 0).all()
     assert yaml.safe_load((out / "scenario.resolved.yaml").read_text())["disturbance"]["scale"] == 0
-
-
-def test_failed_run_leaves_no_new_folders(tmp_path, monkeypatch):
-    import sumo_rail.sumo_session as ss
-    from sumo_rail import cli
-
-    p = write_scenario(tmp_path, f"""
-        network: {PAPER_NET}
-        duration: 10
-        reference: {{stop_at: 300000}}
-        """)
-
-    def boom(self, *a, **k):
-        raise ss.SumoError("injected failure")
-
-    monkeypatch.setattr(ss.SumoSession, "add_trains", boom)
-    assert cli.main(["run", str(p), "--out", str(tmp_path / "a" / "b" / "out"), "--quiet"]) == 1
-    assert not (tmp_path / "a").exists()
 
 
 def test_relative_controller_path_resolved_against_scenario(tmp_path):

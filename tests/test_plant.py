@@ -300,3 +300,14 @@ def test_davis_series_variation_bounds_and_determinism() -> None:
         assert np.all(np.abs(bias) <= 0.1 + 1e-9)
         # The drift's amplitude is the configured one (peak-to-peak 0.4 around the bias).
         np.testing.assert_allclose(np.ptp(rel, axis=0), 0.4, rtol=2e-3)
+
+
+def test_disturbance_is_prefix_consistent_across_horizons() -> None:
+    """Same seed, shorter horizon: exactly the first part of the longer run's disturbance."""
+    from sumo_rail.disturbance import DisturbanceModel, Gusts, Noise, Sinusoid, disturbance_series
+
+    model = DisturbanceModel(sinusoids=(Sinusoid(1.0, 600.0),), gusts=Gusts(0.01, 1.5, 30.0),
+                             noise=Noise(0.3, 0.05))
+    long = disturbance_series(model, 3, 0.1, 20000, np.random.default_rng(5))
+    short = disturbance_series(model, 3, 0.1, 5000, np.random.default_rng(5))
+    np.testing.assert_array_equal(short, long[:5001])

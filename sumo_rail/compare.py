@@ -163,7 +163,8 @@ def cmd_compare(args, overrides: dict, progress, apply_scale) -> int:
         for choice, what in ablation_choices(base):
             choices.append(choice)
             notes[choice.label] = what
-    out = args.out or Path("results") / f"compare-{s.name}"
+    safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in s.name) or "scenario"
+    out = args.out or Path("results") / f"compare-{safe}"
     with OutputDir(out) as stage:
         with progress(len(choices), "compare (runs)", args.quiet) as bar:
             results = run_many([(s, c) for c in choices], want="result", on_done=bar.update)

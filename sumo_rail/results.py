@@ -149,7 +149,7 @@ class Result:
                 "speed_error_rms": float(np.sqrt(np.mean(e_dot**2))),
                 "position_error_rms": float(np.sqrt(np.mean(e[after] ** 2))) if after.any() else np.nan,
                 "chattering": float(np.abs(np.diff(f)).sum() / (self.t[-1] - self.t[0])) if f.size > 1 else 0.0,
-                "chatter_share": _high_frequency_share(f[cruise], dt, f_c),
+                "chatter_share": _high_frequency_share(f, cruise, dt, f_c),
                 "jerk_rms": float(np.sqrt(np.mean(jerk**2))) if jerk.size else 0.0,
                 # ∫|u|·v dt with u in N/kN: |u|·weight[kN] is N, times v is W.
                 "energy": float(np.sum(np.abs(u) * weight_kn * v) * dt / 3.6e6),
@@ -167,11 +167,22 @@ class Result:
                 f"overspeed {m.overspeed_s.max():.0f} s, wall {self.wall_time:.1f} s")
 
 
-def _high_frequency_share(x: np.ndarray, dt: float, f_c: float) -> float:
-    """Share of the (mean-removed) signal's spectral power above ``f_c`` [Hz]."""
-    if x.size < 8:
-        return float("nan")
-    spec = np.abs(np.fft.rfft(x - x.mean())) ** 2
-    freq = np.fft.rfftfreq(x.size, dt)
-    total = spec.sum()
-    return float(spec[freq > f_c].sum() / total) if total > 0 else 0.0
+def _high_frequency_share(x: np.ndarray, mask: np.ndarray, dt: float, f_c: float) -> float:
+    """Share of spectral power above ``f_c`` [Hz] of ``x`` on the samples in ``mask``.
+
+    Each contiguous stretch of the mask is transformed on its own (mean
+    removed), so joining separate cruise phases adds no false step.
+    """
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], mask.astype(np.int8), [0]))))
+    high = total = 0.0
+    for a, b in zip(edges[::2], edges[1::2]):
+        seg = x[a:b]
+        if seg.size < 8:
+            continue
+        spec = np.abs(np.fft.rfft(seg - seg.mean())) ** 2
+        freq = np.fft.rfftfreq(seg.size, dt)
+        high += spec[freq > f_c].sum()
+        total += spec.sum()
+    if total == 0.0:
+        return float("nan") if high == 0.0 and not mask.any() else 0.0
+    return float(high / total)

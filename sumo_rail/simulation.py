@@ -145,7 +145,7 @@ def _loop(setup: Setup, choice: ControllerChoice, progress, sumo_options) -> Res
     rows = (steps + every - 1) // every
     ref = setup.reference
 
-    ctx = ControlContext(n=n, dt=dtc, xi=model.xi, gain=topo.gain, davis=model.davis)
+    ctx = ControlContext(n=n, dt=dtc, xi=model.xi, gain=topo.gain, davis=model.davis, duration=s.duration)
     ctrl: Controller = choice.cls(choice.params, ctx)
 
     rec = {c: np.empty((rows, n)) for c in RECORDED}
@@ -201,7 +201,8 @@ def _loop(setup: Setup, choice: ControllerChoice, progress, sumo_options) -> Res
                 msg[ptr, 0], msg[ptr, 1], msg[ptr, 2] = x, v, a_meas
                 old = msg[(ptr - delay) % buf_len]
                 xr, vr = ref.x[j], ref.v[j]
-                ar = (ref.v[min(j + every, steps)] - vr) / dtc
+                j_next = min(j + every, steps)
+                ar = (ref.v[j_next] - vr) / ((j_next - j) * dt)
                 x_ref = xr - slots
                 e = x - x_ref
                 e_dot = v - vr

@@ -106,6 +106,7 @@ class SumoSession:
         self.ids: list[str] = []
         self._ls = None
         self._edge_index = dict(line.index)
+        self._t0 = 0.0
 
     # -- lifecycle -------------------------------------------------------
     def start(self) -> "SumoSession":
@@ -192,6 +193,8 @@ class SumoSession:
         self.ids = ids
         for vid in ids:
             ls.vehicle.setSpeed(vid, 0.0)
+        # The insertion step is t = 0 of the run.
+        self._t0 = ls.simulation.getTime()
         return ids
 
     # -- per step (hot path) ----------------------------------------------
@@ -228,7 +231,8 @@ class SumoSession:
         return [Collision(t, c.collider, c.victim, c.type) for c in self._ls.simulation.getCollisions()]
 
     def time(self) -> float:
-        return self._ls.simulation.getTime()
+        """Run time [s]: 0 at the state right after insertion."""
+        return self._ls.simulation.getTime() - self._t0
 
     # -- limits ------------------------------------------------------------
     def edge_speeds(self) -> np.ndarray:

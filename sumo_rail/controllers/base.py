@@ -43,6 +43,8 @@ class ControlContext:
         ``d_i + beta_i`` from the communication graph.
     davis : tuple
         Nominal Davis coefficients ``(a*, b*, c*)``.
+    duration : float
+        Length of the run [s] (operators with memory size themselves on it).
     """
 
     n: int
@@ -50,6 +52,7 @@ class ControlContext:
     xi: float
     gain: np.ndarray
     davis: tuple[float, float, float]
+    duration: float = 1e4
 
 
 @dataclass

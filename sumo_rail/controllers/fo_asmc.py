@@ -45,7 +45,7 @@ class FOASMCParams(Params):
     zeta: tuple[float, float, float] = (0.1, 0.1, 0.1)   # leakage toward θ*
     theta0: tuple[float, float, float] | None = None     # initial θ̂ (default: nominal θ*)
     memory: Literal["soe", "full"] = "soe"  # fractional operator method
-    horizon: float = Field(1e4, gt=0)       # [s] SOE accuracy horizon (≥ the run length)
+    horizon: float = Field(1e4, gt=0)       # [s] SOE accuracy horizon (raised to the run length)
 
     @model_validator(mode="after")
     def _nonneg(self):
@@ -66,9 +66,10 @@ class FOASMC(Controller):
         p, n, dt = self.params, self.ctx.n, self.ctx.dt
         q = 1.0 - p.alpha
         self._q = q
-        self._deriv = (FractionalOperator(q, dt, n, kind="rl", method=p.memory, horizon=p.horizon)
+        horizon = max(p.horizon, self.ctx.duration)  # the SOE bound holds up to its horizon
+        self._deriv = (FractionalOperator(q, dt, n, kind="rl", method=p.memory, horizon=horizon)
                        if q > 0 else None)
-        self._switch_int = (FractionalOperator(-q, dt, n, method=p.memory, horizon=p.horizon)
+        self._switch_int = (FractionalOperator(-q, dt, n, method=p.memory, horizon=horizon)
                             if q > 0 and p.switching == "fractional" else None)
         self._y_prev: np.ndarray | None = None
         self._theta_star = np.array(self.ctx.davis, dtype=float)[:, None]

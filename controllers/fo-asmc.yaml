@@ -1,7 +1,7 @@
 type: fo-asmc
 description: 'Tuned by ''sumo-rail tune'' on paper.yaml at disturbance scale 1.0,
-  budget 64, search seed 0: J = 0.5081 (cruise band 0.0478 m/s, position RMS 0.0304
-  m, jerk RMS 0.0280 m/s³)'
+  budget 64, search seed 0: J = 0.5091 (cruise band 0.0474 m/s, position RMS 0.0348
+  m, jerk RMS 0.0283 m/s³)'
 params:
   lam: 0.055643639995415085
   alpha: 0.9

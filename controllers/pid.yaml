@@ -1,9 +1,9 @@
 type: pid
 description: 'Tuned by ''sumo-rail tune'' on paper.yaml at disturbance scale 1.0,
-  budget 64, search seed 0: J = 0.5978 (cruise band 0.0482 m/s, position RMS 0.1156
-  m, jerk RMS 0.0226 m/s³)'
+  budget 64, search seed 0: J = 0.5076 (cruise band 0.0469 m/s, position RMS 0.0386
+  m, jerk RMS 0.0250 m/s³)'
 params:
-  kp: 25.87416846693557
-  ki: 0.040836951573686615
-  kd: 1829.5055135214702
+  kp: 44.482151461257736
+  ki: 0.002473015962752937
+  kd: 1867.7765982683152
   i_max: 2000.0

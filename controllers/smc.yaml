@@ -1,10 +1,10 @@
 type: smc
 description: 'Tuned by ''sumo-rail tune'' on paper.yaml at disturbance scale 1.0,
-  budget 64, search seed 0: J = 0.4935 (cruise band 0.0486 m/s, position RMS 0.0074
-  m, jerk RMS 0.0296 m/s³)'
+  budget 64, search seed 0: J = 0.5829 (cruise band 0.0562 m/s, position RMS 0.0207
+  m, jerk RMS 0.0283 m/s³)'
 params:
-  lam: 0.10693084475622013
-  k1: 14.575095845142307
-  k2: 0.002973633857566504
+  lam: 0.03140661532528617
+  k1: 9.689489420502149
+  k2: 0.01712938185639352
   switching: sign
   boundary: 0.05

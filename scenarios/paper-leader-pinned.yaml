@@ -30,7 +30,7 @@ topology:
 # Shape of the paper's Fig. 4 disturbance (no amplitude is printed there);
 # `scale` is calibrated once so that PID shows the paper's ±0.4 m/s band (docs/calibration.md).
 disturbance:
-  scale: 7.03            # as scenarios/paper.yaml (calibrated there; gains tuned there too)
+  scale: 5.81            # as scenarios/paper.yaml (calibrated there; gains tuned there too)
   sinusoids:
     - {amplitude: 1.0, period: 600}   # [N/kN], [s]
     - {amplitude: 0.5, period: 150}

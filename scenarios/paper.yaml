@@ -30,7 +30,7 @@ topology:
 # Shape of the paper's Fig. 4 disturbance (no amplitude is printed there);
 # `scale` is calibrated once so that PID shows the paper's ±0.4 m/s band (docs/calibration.md).
 disturbance:
-  scale: 7.03            # calibrated: tuned PID shows a ±0.4 m/s cruise band (docs/calibration.md)
+  scale: 5.81            # calibrated: tuned PID shows a ±0.4 m/s cruise band (docs/calibration.md)
   sinusoids:
     - {amplitude: 1.0, period: 600}   # [N/kN], [s]
     - {amplitude: 0.5, period: 150}

@@ -225,11 +225,12 @@ def cmd_calibrate(args) -> int:
         raise ScenarioError("--target must be positive")
     s = load_scenario(args.scenario)
     pid = resolve_controller(s, args.controller)
-    with _progress(10, "calibrate", args.quiet) as bar:
+    with _progress(None, "calibrate (runs)", args.quiet) as bar:
         scale, history = tuning.calibrate(s, pid, args.target, on_done=bar.update)
-    for sc, band in history:
+    for sc, band in sorted(history):
         print(f"scale {sc:.4f}: cruise band {band:.4f} m/s")
-    print(f"disturbance.scale = {scale:.4f} gives {args.controller} a {args.target} m/s band")
+    met = dict(history)[scale]
+    print(f"disturbance.scale = {scale:.4f} gives {args.controller} a {met:.4f} m/s cruise band (target {args.target})")
     return 0
 
 

@@ -114,11 +114,14 @@ def tune(s: Scenario, base: ControllerChoice, *, budget: int = 32, seed: int = 0
     return sorted(trials, key=lambda t: t.score)
 
 
-def calibrate(s: Scenario, pid: ControllerChoice, target: float = 0.4, *, tol: float = 0.01,
-              max_iter: int = 8, on_done: Callable[[int], None] | None = None) -> tuple[float, list[tuple[float, float]]]:
+def calibrate(s: Scenario, pid: ControllerChoice, target: float = 0.4, *, tol: float = 0.02,
+              max_iter: int = 14, on_done: Callable[[int], None] | None = None) -> tuple[float, list[tuple[float, float]]]:
     """Disturbance scale at which ``pid`` shows a worst-train cruise band of ``target`` [m/s].
 
-    Secant iteration on the scale; returns ``(scale, [(scale, band), …])``.
+    Brackets the target by doubling (or halving) the scale, then bisects in
+    log-scale; the band need not be linear in the scale (it is not, once the
+    traction envelope binds). Returns the scale whose band came closest and
+    every ``(scale, band)`` tried; the caller reports the band actually met.
     """
     def band(scale: float) -> float:
         sc = s.model_copy(update={"disturbance": s.disturbance.model_copy(update={"scale": scale})})
@@ -128,14 +131,28 @@ def calibrate(s: Scenario, pid: ControllerChoice, target: float = 0.4, *, tol: f
         return float(m["cruise_speed_error_max"].max())
 
     history = [(1.0, band(1.0))]
-    x1 = target / history[0][1] if history[0][1] > 0 else 2.0
-    history.append((x1, band(x1)))
+    lo = hi = None
+    x = 1.0
     for _ in range(max_iter):
-        (x0, y0), (x1, y1) = history[-2], history[-1]
-        if abs(y1 - target) <= tol * target:
-            break
-        x2 = x1 + (target - y1) * (x1 - x0) / (y1 - y0) if y1 != y0 else x1 * target / y1
-        x2 = max(x2, 1e-3)
-        history.append((x2, band(x2)))
+        y = history[-1][1]
+        if y < target:
+            lo = x
+            if hi is not None:
+                break
+            x *= 2.0
+        else:
+            hi = x
+            if lo is not None:
+                break
+            x /= 2.0
+        history.append((x, band(x)))
+    if lo is not None and hi is not None:
+        for _ in range(max_iter):
+            mid = math.sqrt(lo * hi)
+            y = band(mid)
+            history.append((mid, y))
+            if abs(y - target) <= tol * target:
+                break
+            lo, hi = (mid, hi) if y < target else (lo, mid)
     best = min(history, key=lambda h: abs(h[1] - target))
     return best[0], history

@@ -136,3 +136,17 @@ def test_settled_cruise_mask_drops_entry_transient(short_paper):
     expect[150:300] = True
     expect[450:] = True
     np.testing.assert_array_equal(mask, expect)
+
+
+@pytest.mark.parametrize("controller", ["pid", "fo-asmc"])
+def test_full_paper_run_completes_collision_free(controller):
+    """The whole 4,400 s paper scenario with the committed presets (≈4 s each)."""
+    s = load_scenario(ROOT / "scenarios" / "paper.yaml")
+    r = run(s, controller)
+    assert r.series["x"].shape == (44000, 5)
+    assert not r.collisions
+    m = r.metrics()
+    assert (m["min_spacing_margin"].iloc[1:] > 0).all()
+    # the formation ends at rest near its stop points (leader at km 370)
+    np.testing.assert_allclose(r.series["x"][-1], 370000.0 - 10000.0 * np.arange(5), atol=50.0)
+    assert np.abs(r.series["v"][-1]).max() < 0.05

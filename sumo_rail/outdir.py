@@ -12,11 +12,21 @@ from pathlib import Path
 from sumo_rail.errors import ScenarioError
 
 
+#: Files that mark a folder as a sumo-rail result.
+RESULT_MARKERS = ("scenario.resolved.yaml", "report.md", "metrics.csv")
+#: What sumo-rail writes into a result folder (besides per-controller subfolders).
+OUTPUT_NAMES = ("timeseries.parquet", "summary.csv", "scenario.resolved.yaml", "figures", "fcd.xml",
+                "tripinfo.xml", "metrics.csv", "report.md")
+
+
 class OutputDir:
     """Context manager yielding a staging path; commits into ``target`` on success.
 
-    Files that already exist in ``target`` are replaced one by one with
-    ``os.replace`` (atomic per file); others in ``target`` are left alone.
+    New files replace their namesakes one by one with ``os.replace`` (atomic
+    per file). When ``target`` holds an earlier sumo-rail result, what that
+    run wrote and this one does not (an old ``fcd.xml``, another
+    controller's folder) is removed first; files sumo-rail never writes are
+    left alone.
     """
 
     def __init__(self, target: str | Path) -> None:
@@ -55,11 +65,28 @@ class OutputDir:
                     except OSError:
                         break
 
+    def _drop_stale_outputs(self) -> None:
+        assert self.staging is not None
+        for old in self.target.iterdir():
+            if not _is_output(old) or (self.staging / old.name).exists():
+                continue
+            if old.is_dir():
+                shutil.rmtree(old)
+            else:
+                old.unlink()
+        figures = self.target / "figures"
+        if figures.is_dir() and (self.staging / "figures").is_dir():
+            for old in figures.iterdir():
+                if not (self.staging / "figures" / old.name).exists():
+                    old.unlink()
+
     def _commit(self) -> None:
         assert self.staging is not None
         if not self.target.exists():
             os.rename(self.staging, self.target)
             return
+        if any((self.target / marker).exists() for marker in RESULT_MARKERS):
+            self._drop_stale_outputs()
         for src in sorted(self.staging.rglob("*")):
             dst = self.target / src.relative_to(self.staging)
             if src.is_dir():
@@ -67,6 +94,10 @@ class OutputDir:
             else:
                 dst.parent.mkdir(parents=True, exist_ok=True)
                 os.replace(src, dst)
+
+
+def _is_output(path: Path) -> bool:
+    return path.name in OUTPUT_NAMES or (path.is_dir() and (path / "scenario.resolved.yaml").exists())
 
 
 def atomic_write_text(path: str | Path, text: str) -> None:

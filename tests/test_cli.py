@@ -175,3 +175,19 @@ def test_relative_controller_path_resolved_against_scenario(tmp_path):
         """)
     proc = _cli("validate", str(p), cwd=Path("/"))
     assert proc.returncode == 0, proc.stderr
+
+
+def test_rerun_into_result_folder_leaves_no_stale_files(short_paper, tmp_path):
+    out = tmp_path / "res"
+    assert main(["run", str(short_paper), "--out", str(out), "--quiet", "--sumo-output", "--no-figures"]) == 0
+    assert (out / "fcd.xml").exists()
+    assert main(["run", str(short_paper), "--out", str(out), "--quiet", "--no-figures"]) == 0
+    assert not (out / "fcd.xml").exists() and (out / "timeseries.parquet").exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    # a folder that is not a result keeps the user's other files
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    for _ in range(2):
+        assert main(["run", str(short_paper), "--out", str(mine), "--quiet", "--no-figures"]) == 0
+        assert (mine / "notes.txt").read_text() == "keep me" and (mine / "summary.csv").exists()

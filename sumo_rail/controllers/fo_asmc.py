@@ -78,6 +78,7 @@ class FOASMC(Controller):
         self._mu = np.array(p.mu, dtype=float)[:, None]
         self._zeta = np.array(p.zeta, dtype=float)[:, None]
         self._sigma = np.zeros(n)
+        self._phi = np.ones((3, n))  # regressor (1, v, v²); row 0 stays 1
 
     def _law(self, obs: Observation) -> np.ndarray:
         p, ctx = self.params, self.ctx
@@ -98,7 +99,9 @@ class FOASMC(Controller):
         w_hat = a + (b + c * v) * v
         u = self.feedforward(obs, w_hat) + (-p.lam * dy - p.k1 * sigma - p.k2 * s) / (ctx.xi * ctx.gain)
         if p.adaptation:
-            phi = np.stack((np.ones_like(v), v, v * v))
+            phi = self._phi
+            phi[1] = v
+            np.multiply(v, v, out=phi[2])
             rate = self._mu * (-(ctx.xi * ctx.gain * sigma) * phi - self._zeta * (self._theta - self._theta_star))
             self._theta = np.maximum(self._theta + ctx.dt * rate, 0.0)
         return u

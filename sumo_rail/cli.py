@@ -1,4 +1,4 @@
-"""Command line: ``sumo-rail run | compare | validate | net build``.
+"""Command line: ``sumo-rail run | compare | tune | calibrate | validate | net build``.
 
 The scenario file comes first; flags override it; the effective
 configuration is saved next to the results. Bad input gives a one-line
@@ -9,6 +9,7 @@ running gives exit status 1.
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -79,8 +80,6 @@ def _parser() -> argparse.ArgumentParser:
 def _overrides(args) -> dict:
     out = {}
     if getattr(args, "seed", None) is not None:
-        if args.seed < 0:
-            raise ScenarioError("--seed must be a non-negative integer")
         out["seed"] = args.seed
     if getattr(args, "duration", None) is not None:
         out["duration"] = args.duration
@@ -90,11 +89,14 @@ def _overrides(args) -> dict:
 def _apply_scale(s, args):
     """``--disturbance-scale`` replaces the scenario's calibrated scale."""
     scale = getattr(args, "disturbance_scale", None)
-    if scale is None:
-        return s
-    if not scale >= 0:
-        raise ScenarioError("--disturbance-scale must be non-negative")
-    return s.model_copy(update={"disturbance": s.disturbance.model_copy(update={"scale": scale})})
+    return s if scale is None else s.with_scale(scale)
+
+
+def _warn_shortfalls(result) -> None:
+    k = result.reference.shortfalls
+    if k:
+        print(f"sumo-rail: warning: the reference met a speed restriction late ({len(k)} steps braking at "
+              f"its limit rate from t={k[0] * result.scenario.step_length:.1f} s)", file=sys.stderr)
 
 
 def _progress(total: int, desc: str, quiet: bool):
@@ -117,8 +119,10 @@ def cmd_run(args) -> int:
     if args.out is None:
         with _progress(s.steps, choice.label, args.quiet) as bar:
             result = run(s, choice, progress=bar.update)
-        print(result.metrics().to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-        print(result.summary_line())
+        metrics = result.metrics()
+        print(metrics.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+        print(result.summary_line(metrics))
+        _warn_shortfalls(result)
         return 0
     from sumo_rail.export import write_run
 
@@ -129,8 +133,9 @@ def cmd_run(args) -> int:
                      "--tripinfo-output.write-unfinished", "true"]
         with _progress(s.steps, choice.label, args.quiet) as bar:
             result = run(s, choice, progress=bar.update, sumo_options=extra)
-        write_run(result, stage, source=choice.source, figures=not args.no_figures)
-    print(result.summary_line())
+        metrics = write_run(result, stage, source=choice.source, figures=not args.no_figures)
+    print(result.summary_line(metrics))
+    _warn_shortfalls(result)
     print(f"results in {args.out}")
     return 0
 
@@ -164,9 +169,19 @@ def cmd_net(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from sumo_rail.compare import cmd_compare as impl
+    from sumo_rail import compare as cmp
+    from sumo_rail.scenario import load_scenario
 
-    return impl(args, _overrides(args), _progress, _apply_scale)
+    s = _apply_scale(load_scenario(args.scenario, _overrides(args)), args)
+    choices, n_main, notes = cmp.plan_runs(s, args.controllers, args.ablation)
+    out = args.out or cmp.default_out(s)
+    with _progress(len(choices), "compare (runs)", args.quiet) as bar:
+        metrics = cmp.compare(s, choices, n_main, notes, out, on_done=bar.update)
+    summary = cmp.summarise(metrics)
+    print(summary[["cruise_speed_error_max", "position_error_max", "position_error_rms", "chattering",
+                   "collisions"]].to_string(float_format=lambda v: f"{v:.4g}"))
+    print(f"report in {out / 'report.md'}")
+    return 0
 
 
 def cmd_tune(args) -> int:
@@ -183,16 +198,16 @@ def cmd_tune(args) -> int:
         raise ScenarioError(f"--out must be a file path, {args.out} is a folder")
     if args.scale < 0:
         raise ScenarioError("--scale must be non-negative")
-    s = load_scenario(args.scenario, {k: v for k, v in _overrides(args).items() if k != "seed"})
-    s = s.model_copy(update={"disturbance": s.disturbance.model_copy(update={"scale": args.scale})})
+    s = load_scenario(args.scenario, {k: v for k, v in _overrides(args).items() if k != "seed"}).with_scale(args.scale)
     base = resolve_controller(s, args.controller)
     if base.cls.name not in tuning.SPACES:
         raise ScenarioError(f"no search space for controller {base.cls.name!r} (have: {', '.join(tuning.SPACES)})")
     with _progress(args.budget, f"tune {base.label}", args.quiet) as bar:
         trials = tuning.tune(s, base, budget=args.budget, seed=args.seed, workers=args.workers, on_done=bar.update)
     best = trials[0]
-    if best.metrics is None:
-        raise SumoError(f"every one of the {len(trials)} runs failed; widen or check the search box")
+    if not math.isfinite(best.score):
+        raise SumoError(f"no run of the {len(trials)} gave a finite objective (failed runs, or no cruise phase "
+                        "within the duration); nothing written")
     params = {**base.params.model_dump(mode="json"), **tuning.to_params(base.cls.name, best.point)}
     worst = best.metrics.max(numeric_only=True)
     preset = {

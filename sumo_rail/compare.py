@@ -144,38 +144,44 @@ def _verdicts(summary: "pd.DataFrame") -> list[str]:
     return out
 
 
-def cmd_compare(args, overrides: dict, progress, apply_scale) -> int:
-    import pandas as pd
+def plan_runs(s: "Scenario", names: str | None, ablation: bool) -> tuple[list[ControllerChoice], int, dict[str, str]]:
+    """The runs of a comparison: chosen controllers, then (optionally) the FO-ASMC ablation.
 
-    from sumo_rail.export import write_run
-    from sumo_rail.outdir import OutputDir, atomic_write_text
-    from sumo_rail.parallel import run_many
-    from sumo_rail.scenario import load_scenario
-
-    s = apply_scale(load_scenario(args.scenario, overrides), args)
-    main = select(s, args.controllers)
-    notes: dict[str, str] = {}
+    Returns ``(choices, number of main controllers, notes on the variants)``.
+    """
+    main = select(s, names)
     choices = list(main)
-    if args.ablation:
+    notes: dict[str, str] = {}
+    if ablation:
         base = next((c for c in main if c.cls.name == "fo-asmc"), None)
         if base is None:
             raise ScenarioError("--ablation needs an fo-asmc controller in --controllers")
         for choice, what in ablation_choices(base):
             choices.append(choice)
             notes[choice.label] = what
-    safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in s.name) or "scenario"
-    out = args.out or Path("results") / f"compare-{safe}"
+    return choices, len(main), notes
+
+
+def compare(s: "Scenario", choices: list[ControllerChoice], n_main: int, notes: dict[str, str], out: Path,
+            on_done=None) -> "pd.DataFrame":
+    """Run every choice on ``s`` (same seed), write the comparison into ``out``; return the metrics."""
+    import pandas as pd
+
+    from sumo_rail.export import write_run
+    from sumo_rail.outdir import OutputDir, atomic_write_text
+    from sumo_rail.parallel import run_many
+
     with OutputDir(out) as stage:
-        with progress(len(choices), "compare (runs)", args.quiet) as bar:
-            results = run_many([(s, c) for c in choices], want="result", on_done=bar.update)
-        for r, c in zip(results, choices):
-            write_run(r, stage / r.controller, source=c.source, figures=False)
-        metrics = pd.concat([r.metrics() for r in results], ignore_index=True)
+        results = run_many([(s, c) for c in choices], want="result", on_done=on_done)
+        per_run = [write_run(r, stage / r.controller, source=c.source, figures=False)
+                   for r, c in zip(results, choices)]
+        metrics = pd.concat(per_run, ignore_index=True)
         atomic_write_text(stage / "metrics.csv", metrics.to_csv(index=False, float_format="%.6g"))
-        figs = figures(results, results[: len(main)], stage / "figures")
+        figs = figures(results, results[:n_main], stage / "figures")
         atomic_write_text(stage / "report.md", report(s, results, metrics, figs, notes, stage))
-    summary = summarise(metrics)
-    print(summary[["cruise_speed_error_max", "position_error_max", "position_error_rms", "chattering",
-                   "collisions"]].to_string(float_format=lambda v: f"{v:.4g}"))
-    print(f"report in {out / 'report.md'}")
-    return 0
+    return metrics
+
+
+def default_out(s: "Scenario") -> Path:
+    safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in s.name) or "scenario"
+    return Path("results") / f"compare-{safe}"

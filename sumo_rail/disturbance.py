@@ -58,9 +58,9 @@ def disturbance_series(model: DisturbanceModel, n: int, dt: float, steps: int,
                        rng: np.random.Generator) -> np.ndarray:
     """``d[k, i]`` [N/kN] at ``t = k·dt`` for ``k = 0..steps``.
 
-    Prefix-consistent: each part and each train draws from its own stream,
-    and gusts arrive one by one, so a shorter run sees exactly the first part
-    of a longer run's disturbance (same seed).
+    Prefix-consistent: each part draws from its own stream (gusts from one
+    stream per train, arriving one by one; the noise row by row), so a shorter
+    run sees exactly the first part of a longer run's disturbance (same seed).
     """
     m = 1 if model.common else n
     phase_rng, noise_rng, *gust_rngs = rng.spawn(2 + m)

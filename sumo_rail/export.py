@@ -32,22 +32,19 @@ def _sumo_version() -> str:
         return "unknown"
 
 
-def write_run(result: "Result", folder: Path, *, source: str = "", figures: bool = True) -> list[Path]:
-    """timeseries.parquet, summary.csv, scenario.resolved.yaml and figures/ into ``folder``."""
+def write_run(result: "Result", folder: Path, *, source: str = "", figures: bool = True):
+    """timeseries.parquet, summary.csv, scenario.resolved.yaml and figures/ into ``folder``.
+
+    Returns the run's metrics (the table written to summary.csv).
+    """
     from sumo_rail import plotting
 
     folder.mkdir(parents=True, exist_ok=True)
-    written = []
-    df = result.to_pandas()
-    p = folder / "timeseries.parquet"
-    df.to_parquet(p, index=False)
-    written.append(p)
-    p = folder / "summary.csv"
-    result.metrics().to_csv(p, index=False, float_format="%.6g")
-    written.append(p)
-    p = folder / "scenario.resolved.yaml"
-    p.write_text(yaml.safe_dump(resolved_config(result, source), sort_keys=False, allow_unicode=True))
-    written.append(p)
+    result.to_pandas().to_parquet(folder / "timeseries.parquet", index=False)
+    metrics = result.metrics()
+    metrics.to_csv(folder / "summary.csv", index=False, float_format="%.6g")
+    (folder / "scenario.resolved.yaml").write_text(
+        yaml.safe_dump(resolved_config(result, source), sort_keys=False, allow_unicode=True))
     if figures:
-        written += plotting.run_figures(result, folder / "figures")
-    return written
+        plotting.run_figures(result, folder / "figures")
+    return metrics

@@ -127,7 +127,7 @@ def run_figures(result: "Result", folder: Path) -> list[Path]:
 
 
 def comparison(results: Sequence["Result"], path: Path) -> Path:
-    """Side by side: speed error and position error of every controller (train 5 and all trains' envelope)."""
+    """Side by side: speed error and position error of every train under each controller."""
     plt = _plt()
     fig, axes = plt.subplots(2, len(results), figsize=(4.2 * len(results), 6), sharex=True, squeeze=False)
     ylim_v = max(float(np.abs(r.series["e_dot"][r.cruise_mask()]).max()) if r.cruise_mask().any() else 0.1

@@ -23,7 +23,7 @@ if TYPE_CHECKING:  # pandas is imported lazily
 COLUMNS = ("t", "train", "x", "v", "x_ref", "v_ref", "a_ref", "u", "f", "w", "r", "d", "limit", "edge",
            "spacing", "e", "e_dot", "eps", "eps_dot", "a", "x_plant")
 
-#: Units of every exported column (also written to docs/outputs.md).
+#: Units of every exported column (docs/outputs.md lists them with their meaning).
 UNITS = {
     "t": "s", "train": "-", "x": "m", "v": "m/s", "x_ref": "m", "v_ref": "m/s", "a_ref": "m/s²",
     "u": "N/kN", "f": "N/kN", "w": "N/kN", "r": "N/kN", "d": "N/kN", "limit": "m/s", "edge": "-",
@@ -160,8 +160,8 @@ class Result:
             })
         return pd.DataFrame(out, columns=list(METRIC_COLUMNS))
 
-    def summary_line(self) -> str:
-        m = self.metrics()
+    def summary_line(self, metrics: "pd.DataFrame | None" = None) -> str:
+        m = self.metrics() if metrics is None else metrics
         return (f"{self.controller}: cruise |e_dot| max {m.cruise_speed_error_max.max():.3f} m/s, "
                 f"|e| max {m.position_error_max.max():.2f} m, collisions {len(self.collisions)}, "
                 f"overspeed {m.overspeed_s.max():.0f} s, wall {self.wall_time:.1f} s")

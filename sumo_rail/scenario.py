@@ -15,6 +15,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from sumo_rail.errors import ScenarioError
+from sumo_rail.topology import TopologyPreset
 
 
 #: [m] smallest gap between consecutive trains at insertion (SUMO needs room to insert).
@@ -61,7 +62,7 @@ class ReferenceSpec(Strict):
 
 
 class TopologySpec(Strict):
-    preset: Literal["predecessor", "bidirectional", "leader-predecessor", "all-to-all"] | None = "bidirectional"
+    preset: TopologyPreset | None = "bidirectional"
     adjacency: list[list[float]] | None = None
     pinned: list[int] = Field(default_factory=lambda: [1], description="1-based trains receiving the reference")
     delay: int = Field(1, ge=0, le=100, description="[control periods] age of neighbour data")
@@ -186,6 +187,12 @@ class Scenario(Strict):
 
     def to_yaml_dict(self) -> dict[str, Any]:
         return self.model_dump(mode="json")
+
+    def with_scale(self, scale: float) -> "Scenario":
+        """The same scenario with another disturbance scale (validated)."""
+        if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale >= 0):
+            raise ScenarioError(f"disturbance scale must be a non-negative number, got {scale!r}")
+        return self.model_copy(update={"disturbance": self.disturbance.model_copy(update={"scale": float(scale)})})
 
 
 def _format_error(exc: ValidationError, source: str) -> str:

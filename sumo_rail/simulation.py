@@ -220,7 +220,7 @@ def _loop(setup: Setup, choice: ControllerChoice, progress, sumo_options) -> Res
                                   grade=line.gradient_at(x) if grade_on else zeros,
                                   u_min=u_min, u_max=u_max)
                 u = ctrl.step(obs)
-                r_ = rec
+                r_ = rec  # short name for the block of row writes below
                 r_["x"][row], r_["v"][row], r_["x_ref"][row] = x, v, x_ref
                 r_["v_ref"][row], r_["a_ref"][row], r_["u"][row], r_["f"][row] = vr, ar, u, plant.f
                 r_["e"][row], r_["e_dot"][row], r_["eps"][row], r_["eps_dot"][row] = e, e_dot, eps, eps_dot

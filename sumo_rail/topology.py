@@ -9,12 +9,14 @@ nonsingular (every train reachable from agent 0 along received links).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 import numpy as np
 
 from sumo_rail.errors import ScenarioError
 
-PRESETS = ("predecessor", "bidirectional", "leader-predecessor", "all-to-all")
+TopologyPreset = Literal["predecessor", "bidirectional", "leader-predecessor", "all-to-all"]
+PRESETS: tuple[str, ...] = get_args(TopologyPreset)
 
 
 @dataclass(frozen=True)

@@ -44,6 +44,8 @@ POSITION_SCALE = 1.0  # [m]
 JERK_BUDGET = 0.03    # [m/s³]
 V_NOMINAL = 97.0      # [m/s] speed the per-unit adaptation rates refer to
 LEAK_TIME = 1000.0    # [s] time constant of the adaptive law's leakage toward θ*
+#: Local-search points drawn per round; fixed, so the search path does not depend on --workers.
+LOCAL_BATCH = 2
 
 
 def per_unit_adaptation(mu: float, v_n: float = V_NOMINAL, t_leak: float = LEAK_TIME) -> dict[str, Any]:
@@ -102,7 +104,7 @@ def tune(s: Scenario, base: ControllerChoice, *, budget: int = 32, seed: int = 0
 
     n_random = max(1, (3 * budget) // 4)
     evaluate([dict(zip(names, np.exp(rng.uniform(lo, hi)).tolist())) for _ in range(n_random)])
-    batch = workers or 2
+    batch = LOCAL_BATCH
     while len(trials) < budget:
         best = min(trials, key=lambda t: t.score)
         centre = np.log([best.point[k] for k in names])
@@ -124,8 +126,7 @@ def calibrate(s: Scenario, pid: ControllerChoice, target: float = 0.4, *, tol: f
     every ``(scale, band)`` tried; the caller reports the band actually met.
     """
     def band(scale: float) -> float:
-        sc = s.model_copy(update={"disturbance": s.disturbance.model_copy(update={"scale": scale})})
-        (m, msg), = run_many([(sc, pid)], want="metrics", workers=1, on_done=on_done)
+        (m, msg), = run_many([(s.with_scale(scale), pid)], want="metrics", workers=1, on_done=on_done)
         if m is None:
             raise SumoError(f"calibration run at scale {scale:.4g} failed: {msg}")
         return float(m["cruise_speed_error_max"].max())

@@ -52,16 +52,44 @@ def test_compare_bad_controller_list_is_exit_2(short_paper, tmp_path):
     assert proc.returncode == 2 and "fo-asmc" in proc.stderr
 
 
-def test_tune_writes_a_loadable_preset(short_paper, tmp_path):
+def test_tune_picks_the_best_point_and_writes_a_loadable_preset(short_paper, tmp_path, monkeypatch):
+    """Runs replaced by a known objective landscape: the search must find its best point."""
+    import math as _m
+
+    from sumo_rail import cli
+
+    def fake_run_many(jobs, want, workers=None, on_done=None):
+        out = []
+        for _s, choice in jobs:
+            kp = choice.params.kp
+            # a valley at kp = 10 (log distance), everything else equal
+            cruise = 0.05 + 0.1 * abs(_m.log(kp / 10.0))
+            m = pd.DataFrame({"cruise_speed_error_max": [cruise] * 2, "position_error_rms": [0.1] * 2,
+                              "jerk_rms": [0.01] * 2, "collisions": [0, 0], "chattering": [1.0] * 2})
+            out.append((m, 0.0))
+            if on_done:
+                on_done(1)
+        return out
+
+    monkeypatch.setattr(tuning, "run_many", fake_run_many)
     out = tmp_path / "pid_tuned.yaml"
-    proc = _cli("tune", str(short_paper), "--controller", "pid", "--budget", "3", "--duration", "20",
-                "--workers", "1", "--out", str(out), "--quiet")
-    assert proc.returncode == 0, proc.stderr
-    choice = load_preset(out)
-    lo, hi = tuning.SPACES["pid"]["kp"]
-    assert lo <= choice.params.kp <= hi
+    assert cli.main(["tune", str(short_paper), "--controller", "pid", "--budget", "16", "--out", str(out),
+                     "--quiet"]) == 0
     trials = pd.read_csv(out.with_suffix(".trials.csv"))
-    assert len(trials) == 3 and trials["score"].is_monotonic_increasing
+    assert len(trials) == 16 and trials["score"].is_monotonic_increasing
+    best = load_preset(out).params.kp
+    assert best == pytest.approx(trials["kp"].iloc[0], rel=1e-5)  # CSV keeps 6 digits
+    expect = 0.5 + 1.0 * abs(math.log(best / 10.0)) + 0.1
+    assert trials["score"].iloc[0] == pytest.approx(expect, rel=1e-5)
+    assert abs(math.log(best / 10.0)) < 1.0  # within e× of the valley out of a 1e4-wide box
+
+
+def test_tune_with_no_finite_objective_fails_and_writes_nothing(short_paper, tmp_path):
+    out = tmp_path / "pid_tuned.yaml"
+    proc = _cli("tune", str(short_paper), "--controller", "pid", "--budget", "2", "--duration", "20",
+                "--workers", "1", "--out", str(out), "--quiet")
+    assert proc.returncode == 1 and "finite objective" in proc.stderr
+    assert not out.exists() and not out.with_suffix(".trials.csv").exists()
 
 
 def _metrics(cruise, pos_rms, jerk, collisions=0):

@@ -60,15 +60,13 @@ def test_zero_error_gives_exactly_the_feedforward():
     o = obs(0.0, rng, eps=np.zeros(n), eps_dot=np.zeros(n), grade=np.full(n, 1.5))
     a, b, c_ = DAVIS
     expect = a + b * o.v + c_ * o.v**2 + 1.5 + o.nu / (XI * ctx().gain)
-    for name in ("pid", "smc"):
+    for name in ("pid", "smc", "fo-asmc"):
         u = get_controller(name)(None, ctx()).step(o)
         np.testing.assert_allclose(u, expect, rtol=1e-12)
 
 
 def test_pid_by_hand():
-    c = get_controller("pid")({"kp": 2.0, "ki": 0.5, "kd": 10.0}, ctx(n=1, dt=0.1))
-    c.ctx = ControlContext(n=1, dt=0.1, xi=XI, gain=np.array([2.0]), davis=DAVIS)
-    c.reset()
+    c = get_controller("pid")({"kp": 2.0, "ki": 0.5, "kd": 10.0}, ctx(n=1, dt=0.1))  # gain d+β = 2
     o = Observation(t=0, eps=np.array([1.0]), eps_dot=np.array([0.1]), v=np.array([0.0]), nu=np.zeros(1),
                     grade=np.zeros(1), u_min=np.array([-113.0]), u_max=np.array([60.0]))
     # u = a* − (kp·1 + ki·(1·0.1) + kd·0.1)/2 = 0.16 − (2 + 0.05 + 1)/2

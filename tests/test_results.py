@@ -26,7 +26,5 @@ def test_high_frequency_share_does_not_splice_segments():
     x += 0.01 * np.sin(2 * np.pi * 0.02 * np.arange(x.size) * dt)
     mask = np.concatenate((np.ones(1000, bool), np.zeros(500, bool), np.ones(1000, bool)))
     assert _high_frequency_share(x, mask, dt, 0.5) < 1e-3
-    spliced = x[mask]
-    spec = np.abs(np.fft.rfft(spliced - spliced.mean())) ** 2
-    freq = np.fft.rfftfreq(spliced.size, dt)
-    assert spec[freq > 0.5].sum() / spec.sum() > 1e-3  # what the old splicing reported
+    # the same samples as one contiguous stretch do contain the step
+    assert _high_frequency_share(x[mask], np.ones(mask.sum(), bool), dt, 0.5) > 1e-3

@@ -150,3 +150,19 @@ def test_full_paper_run_completes_collision_free(controller):
     # the formation ends at rest near its stop points (leader at km 370)
     np.testing.assert_allclose(r.series["x"][-1], 370000.0 - 10000.0 * np.arange(5), atol=50.0)
     assert np.abs(r.series["v"][-1]).max() < 0.05
+
+
+def test_sumo_limit_in_force_matches_line_model_and_follows_set_edge_speed():
+    from sumo_rail.network.line import read_line
+    from sumo_rail.plant import train_preset
+
+    line = read_line(PAPER_NET)
+    model = train_preset("CRH380A")
+    front = np.array([175000.0])  # whole train inside the km 170-180 TSR edge
+    with SumoSession(PAPER_NET, line, 0.1) as sess:
+        sess.add_trains(model, front)
+        np.testing.assert_array_equal(sess.edge_speeds(), line.speeds)
+        assert sess.allowed_speed("T1") == 75.0 == float(line.limit_over(front, model.length)[0])
+        sess.set_edge_speed("tsr170-180", 50.0)
+        sess.step()
+        assert sess.allowed_speed("T1") == 50.0 and sess.edge_speeds()[1] == 50.0

@@ -103,6 +103,8 @@ class Controller:
     def __init__(self, params: Params | dict[str, Any] | None, ctx: ControlContext) -> None:
         self.params = self.parse_params(params)
         self.ctx = ctx
+        #: ξ·(d+β): turns a desired ε̈ [m/s²] into specific force [N/kN]
+        self.xi_gain = ctx.xi * ctx.gain
         self.reset()
 
     @classmethod
@@ -132,7 +134,7 @@ class Controller:
         if resistance is None:
             a, b, c = self.ctx.davis
             resistance = a + (b + c * obs.v) * obs.v
-        return resistance + obs.grade + obs.nu / (self.ctx.xi * self.ctx.gain)
+        return resistance + obs.grade + obs.nu / self.xi_gain
 
     def step(self, obs: Observation) -> np.ndarray:
         """Command ``u`` [N/kN] for every train, clipped to the envelope."""

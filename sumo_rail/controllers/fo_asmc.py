@@ -65,7 +65,6 @@ class FOASMC(Controller):
     def reset(self) -> None:
         p, n, dt = self.params, self.ctx.n, self.ctx.dt
         q = 1.0 - p.alpha
-        self._q = q
         horizon = max(p.horizon, self.ctx.duration)  # the SOE bound holds up to its horizon
         self._deriv = (FractionalOperator(q, dt, n, kind="rl", method=p.memory, horizon=horizon)
                        if q > 0 else None)
@@ -97,12 +96,12 @@ class FOASMC(Controller):
         v = obs.v
         a, b, c = self._theta
         w_hat = a + (b + c * v) * v
-        u = self.feedforward(obs, w_hat) + (-p.lam * dy - p.k1 * sigma - p.k2 * s) / (ctx.xi * ctx.gain)
+        u = self.feedforward(obs, w_hat) + (-p.lam * dy - p.k1 * sigma - p.k2 * s) / self.xi_gain
         if p.adaptation:
             phi = self._phi
             phi[1] = v
             np.multiply(v, v, out=phi[2])
-            rate = self._mu * (-(ctx.xi * ctx.gain * sigma) * phi - self._zeta * (self._theta - self._theta_star))
+            rate = self._mu * (-(self.xi_gain * sigma) * phi - self._zeta * (self._theta - self._theta_star))
             self._theta = np.maximum(self._theta + ctx.dt * rate, 0.0)
         return u
 

@@ -43,7 +43,7 @@ class SMC(Controller):
         sigma = obs.eps_dot + p.lam * obs.eps
         self._sigma = sigma
         fb = -p.lam * obs.eps_dot - p.k1 * sigma - p.k2 * switch(sigma, p.switching, p.boundary)
-        return self.feedforward(obs) + fb / (self.ctx.xi * self.ctx.gain)
+        return self.feedforward(obs) + fb / self.xi_gain
 
     def state(self) -> dict[str, np.ndarray]:
         return {"sigma": self._sigma}

@@ -134,7 +134,7 @@ class Plant:
         envelope either way.
         """
         k = self.k
-        u = np.clip(u, self._u_min, self.model.traction_limit(self.v) if u_max is None else u_max)
+        u = np.minimum(np.maximum(u, self._u_min), self.model.traction_limit(self.v) if u_max is None else u_max)
         a_true = self._davis[0, k]
         b_true = self._davis[1, k]
         c_true = self._davis[2, k]

@@ -139,7 +139,8 @@ class Controller:
     def step(self, obs: Observation) -> np.ndarray:
         """Command ``u`` [N/kN] for every train, clipped to the envelope."""
         u = self._law(obs)
-        return np.clip(u, obs.u_min, obs.u_max)
+        # two ufuncs: np.clip's Python wrapper costs more than the work on five trains
+        return np.minimum(np.maximum(u, obs.u_min), obs.u_max)
 
     def _law(self, obs: Observation) -> np.ndarray:  # pragma: no cover - abstract
         raise NotImplementedError

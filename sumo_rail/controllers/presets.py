@@ -50,7 +50,7 @@ class ControllerChoice:
 
 
 def load_preset(path: str | Path, label: str | None = None) -> ControllerChoice:
-    """Read a preset file into a :class:`ControllerChoice`."""
+    """Read a preset file into a :class:`ControllerChoice` labelled ``label`` (default: the file's stem)."""
     from sumo_rail.scenario import read_yaml
 
     path = Path(path)
@@ -68,7 +68,7 @@ def load_preset(path: str | Path, label: str | None = None) -> ControllerChoice:
         parsed = cls.parse_params(params)
     except ScenarioError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
-    return ControllerChoice(label or cls.name or data["type"], cls, parsed, str(path),
+    return ControllerChoice(label or path.stem, cls, parsed, str(path),
                             _portable_spec(data["type"], path.parent))
 
 

@@ -166,3 +166,42 @@ def test_sumo_limit_in_force_matches_line_model_and_follows_set_edge_speed():
         sess.set_edge_speed("tsr170-180", 50.0)
         sess.step()
         assert sess.allowed_speed("T1") == 50.0 and sess.edge_speeds()[1] == 50.0
+
+
+def test_control_period_multiple_of_step(short_paper):
+    s = load_scenario(short_paper, {"control_period": 0.3})
+    r = run(s, "smc")
+    assert r.series["x"].shape == (200, 5)  # 600 steps / 3
+    np.testing.assert_allclose(np.diff(r.t), 0.3)
+    assert np.abs(r.series["x"] - r.series["x_plant"]).max() < 1e-6
+    assert not r.collisions
+
+
+def test_gradient_from_network_elevation_enters_plant_and_feedforward(tmp_path):
+    """A 10 ‰ climb built by netconvert from node z: r = 10 N/kN on it, compensated by the feed-forward."""
+    from sumo_rail.network.build import build_network
+
+    net_dir = tmp_path / "hill"
+    net_dir.mkdir()
+    (net_dir / "hill.nod.xml").write_text(
+        '<nodes><node id="a" x="0" y="0" z="0"/><node id="b" x="3000" y="0" z="0"/>'
+        '<node id="c" x="13000" y="0" z="100"/><node id="d" x="40000" y="0" z="100"/></nodes>')
+    (net_dir / "hill.edg.xml").write_text(
+        '<edges><edge id="flat" from="a" to="b" speed="50" allow="rail_fast"/>'
+        '<edge id="climb" from="b" to="c" speed="50" allow="rail_fast"/>'
+        '<edge id="top" from="c" to="d" speed="50" allow="rail_fast"/></edges>')
+    net = build_network(net_dir)
+    p = write_scenario(tmp_path, f"""
+        network: {net}
+        duration: 300
+        formation: {{count: 2, spacing: 1500, last_position: 1000, initial_position_error: 0}}
+        reference: {{stop_at: 38000}}
+        """)
+    r = run(load_scenario(p), "pid")
+    on_climb = r.series["edge"] == 1
+    assert on_climb.any()
+    # lane length follows the 3-D shape: gradient = Δz / length ≈ 9.95 ‰
+    np.testing.assert_allclose(r.series["r"][on_climb], 1000 * 100 / np.hypot(10000, 100), rtol=1e-3)
+    assert (r.series["r"][r.series["edge"] == 0] == 0).all()
+    # known grade is fed forward: the command carries the extra ~10 N/kN and tracking stays tight
+    assert np.abs(r.series["e"][r.t > 100]).max() < 1.0

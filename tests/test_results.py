@@ -28,3 +28,14 @@ def test_high_frequency_share_does_not_splice_segments():
     assert _high_frequency_share(x, mask, dt, 0.5) < 1e-3
     # the same samples as one contiguous stretch do contain the step
     assert _high_frequency_share(x[mask], np.ones(mask.sum(), bool), dt, 0.5) > 1e-3
+
+
+def test_docs_outputs_lists_every_column_with_its_unit():
+    """docs/outputs.md is the users' column reference: it must match results.COLUMNS / UNITS."""
+    from pathlib import Path
+
+    from sumo_rail.results import COLUMNS, UNITS
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "outputs.md").read_text()
+    for c in COLUMNS:
+        assert f"| `{c}` | {UNITS[c]} |" in text, c

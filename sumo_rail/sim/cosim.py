@@ -81,12 +81,18 @@ class CoSimulation:
     def __init__(self, scenario: Scenario, controller: str | ControllerChoice | None = None, *,
                  sumo_options: list[str] | None = None,
                  progress: Callable[[int], None] | None = None,
-                 backend: str | None = None, gui: bool = False, sumo_log: str | Path | None = None) -> None:
+                 backend: str | None = None, gui: bool = False, sumo_log: str | Path | None = None,
+                 compiled: bool = True) -> None:
         self.choice = (controller if isinstance(controller, ControllerChoice)
                        else resolve_controller(scenario, controller))
         self.sumo_options = list(sumo_options or [])
         self.session_args = dict(backend=backend, gui=gui, message_log=sumo_log)
         self.progress = progress
+        self.compiled = compiled
+        #: the compiled stepper (:mod:`sumo_rail.sim.fast`) once reset, or None; why not: :attr:`compiled_reason`
+        self._fast = None
+        self.compiled_reason: str | None = None
+        self._observation: Observation | None = None
         self._configure(scenario)
         self.session: SumoSession | None = None
 
@@ -132,7 +138,29 @@ class CoSimulation:
         self.j = 0
         self.u = np.zeros(n)
         self._ticks = 0
-        return self._next_observation()
+        self._fast = None
+        first = self._next_observation()
+        self._go_compiled()
+        return first
+
+    def _go_compiled(self) -> None:
+        """Hand the parts to the compiled stepper where it covers this configuration."""
+        from sumo_rail.sim import fast
+
+        self.compiled_reason = "compiled=False" if not self.compiled else fast.unsupported(self)
+        if self.compiled_reason is None:
+            self._fast = fast.FastLoop(self)
+
+    @property
+    def observation(self) -> Observation:
+        """What the controllers observe at the next control instant."""
+        if self._fast is not None and self._fast.pending:
+            self._observation = self._fast.observation()
+        return self._observation
+
+    @observation.setter
+    def observation(self, obs: Observation) -> None:
+        self._observation = obs
 
     def _build_parts(self) -> None:
         su, s, n = self.setup, self.scenario, self.n
@@ -191,6 +219,8 @@ class CoSimulation:
         if j0 >= self.steps:
             return False
         j1 = min(j0 + self.every, self.steps)
+        if self._fast is not None:
+            return self._step_compiled(j0, j1)
         self._advance_sumo(self._control(self.observation, j0))
         for j in range(j0 + 1, j1):
             if self.events.due(j):
@@ -201,6 +231,19 @@ class CoSimulation:
         if j1 < self.steps:
             self._next_observation()
         return j1 < self.steps
+
+    def _step_compiled(self, j0: int, j1: int) -> bool:
+        """:meth:`step` through the compiled stepper (the same work, one kernel per SUMO step)."""
+        fast = self._fast
+        self._advance_sumo(fast.control())
+        for j in range(j0 + 1, j1):
+            if self.events.due(j):
+                self._apply_limits(j)
+            self._advance_sumo(fast.plant_step(j))
+        self.j = j1
+        self._tick(j1 - j0)
+        fast.pending = j1 < self.steps
+        return fast.pending
 
     def _next_observation(self) -> Observation:
         """Limits due now, then what the controllers observe at the current step."""
@@ -219,6 +262,8 @@ class CoSimulation:
         self.speeds = new
         self.schedule.append((j, new.copy()))
         self.reference.replan(new, j)
+        if self._fast is not None:
+            self._fast.limits_changed()
 
     def _observe(self, j: int) -> Observation:
         """Sensing → communication → observation at step ``j`` (a control instant)."""
@@ -324,6 +369,8 @@ class CoSimulation:
     # -- outcome ---------------------------------------------------------------
     def result(self) -> Result:
         """What the run produced so far (normally called once :attr:`done`)."""
+        if self._fast is not None:
+            self._fast.sync()
         rows = (self.j + self.every - 1) // self.every
         rec = self.recorder
         cols = {c: a[:rows] for c, a in rec.columns.items()}

@@ -1,0 +1,575 @@
+"""The compiled stepper: one control period of the usual configuration in one kernel call.
+
+:class:`~sumo_rail.sim.cosim.CoSimulation` calls its parts one after the
+other — sensing, communication, observation, controller, command check,
+protection, recorder, plant — each a Python method around a small compiled
+loop. On five trains every one of those calls costs more than its
+arithmetic, so the parts' glue, not SUMO, was most of a step (BENCHMARKS.md).
+
+For the configuration most runs use, :class:`FastLoop` does the same work in
+one numba kernel per SUMO step, on the parts' own state arrays:
+
+* exact sensing, the fixed-delay message bus, a platoon reference;
+* the built-in PID, SMC and FO-ASMC laws (FO-ASMC with the ``sign`` or
+  ``sat`` switch and the sum-of-exponentials memory);
+* no protection, or ATP: the kernel does ATP's ceiling-speed check when no
+  target is near and no train is above its permitted speed; whenever ATP has
+  more to do (a target near, an edge boundary, an intervention, a change of
+  the limits in force) the period goes through :meth:`ATP.supervise` itself;
+* a level, straight line without the grade feed-forward.
+
+Every kernel performs the floating-point operations of the parts it replaces
+in the same order, so the series are bit for bit those of the part-by-part
+stepper (``tests/test_fast.py`` compares the two; the paper digests in
+``tests/test_cosim.py`` hold for both). The one dot product of the
+fractional operator stays in NumPy, as in the parts. Anything else — noisy
+sensors, per-link channels, timetables, plug-in laws, gradients — runs the
+part-by-part stepper; :func:`unsupported` says why a scenario does.
+``CoSimulation(..., compiled=False)`` (or ``SUMO_RAIL_COMPILED=0``) forces it.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from sumo_rail import kernels
+from sumo_rail.controllers.base import checked_command
+from sumo_rail.formation.sensing import Measurement
+from sumo_rail.kernels import njit
+
+# Rows of the frame F (one value per train each).
+(X, V, FF, XP, W, R, VPREV, ACC, XREF, E, EDOT, EPS, EPSDOT, NU, UMIN, UMAX, U, URAW, NBX, NBV, NBA, VREF, AREF,
+ UAPP, MASK, EMERG, SIGMA, S, Y, FPREV, DY, FOUT, INTEG, INTEGB, ZERO) = range(35)
+NF = 35
+# Integer state I.
+(I_LAW, I_MODE, I_FRAC, I_RL, I_FK, I_ADAPT, I_PTR, I_DELAY, I_COMP, I_NFIFO, I_HEAD, I_SUB, I_TCURVE, I_SHAPED,
+ I_ATP, I_DIRTY, I_ACTIVE, I_ANY, I_EBSET, I_NSTATE) = range(20)
+NI = 20
+# Float parameters P.
+(P_LAM, P_K1, P_K2, P_BOUND, P_KP, P_KI, P_KD, P_IMAX, P_C1, P_RLC, P_BETA, P_RLF, P_DTC, P_TAU, P_LAG, P_HXI,
+ P_DT, P_TMAX, P_POWER, P_WKN, P_BMAX, P_EBMAX, P_ATPC, P_CONF, P_PLANDT) = range(25)
+NP = 25
+# Laws.
+PID, SMC, FOASMC = 0, 1, 2
+# Kernel phases (bit flags).
+OBSERVE, CONTROL, FINISH, PLANT = 1, 2, 4, 8
+# Kernel outcomes.
+DONE, SUPERVISE, BAD_COMMAND = 0, 1, 2
+
+
+def unsupported(sim) -> str | None:
+    """Why the compiled stepper cannot run this simulation (None: it can)."""
+    from sumo_rail.controllers.fo_asmc import FOASMC as FO
+    from sumo_rail.controllers.pid import PID as PIDLaw
+    from sumo_rail.controllers.smc import SMC as SMCLaw
+    from sumo_rail.formation.communication import MessageBus
+    from sumo_rail.formation.sensing import ExactSensing
+    from sumo_rail.planning.reference import PlatoonReference
+    from sumo_rail.protection import Unsupervised
+    from sumo_rail.protection.atp import ATP
+
+    if kernels.numba is None:
+        return "numba is not installed"
+    if os.environ.get("SUMO_RAIL_COMPILED", "1") == "0":
+        return "SUMO_RAIL_COMPILED=0"
+    checks = (
+        (sim.stops is None, "a timetabled service"),
+        (type(sim.sensing) is ExactSensing, "sensors that are not exact"),
+        (type(sim.bus) is MessageBus, "per-link communication"),
+        (type(sim.reference) is PlatoonReference, "a reference that is not a platoon's"),
+        (sim.setup.resistance is None and not sim._grade_on, "a line with gradients or curves"),
+        (type(sim.supervisor) in (Unsupervised, ATP), "a supervisor other than ATP"),
+        (type(sim.controller) in (PIDLaw, SMCLaw, FO), f"the controller {sim.choice.label}"),
+    )
+    for ok, why in checks:
+        if not ok:
+            return why
+    c = sim.controller
+    if type(c) is FO:
+        d = c._deriv
+        if c._switch_int is not None or c._mode == 2:
+            return "FO-ASMC with the fractional switch"
+        if d is not None and (d.method != "soe" or d._soe_b is not None or not d._rl):
+            return "FO-ASMC with full fractional memory"
+    m = sim.setup.model
+    for table in (m.traction_curve, m.brake_shape):
+        if table is not None and len(table[0]) < 2:
+            return "a one-point traction or brake table"
+    return None
+
+
+class FastLoop:
+    """Runs :class:`~sumo_rail.sim.cosim.CoSimulation`'s control periods through one kernel.
+
+    Built by the stepper after :meth:`~CoSimulation.reset` (the first
+    observation came from the parts); owns the parts' state from then on and
+    writes it back with :meth:`sync`.
+    """
+
+    def __init__(self, sim) -> None:
+        self.sim = sim
+        su, n = sim.setup, sim.n
+        F = self.F = np.zeros((NF, n))
+        I = self.I = np.zeros(NI, dtype=np.int64)
+        P = self.P = np.zeros(NP)
+        plant, own, err, obs = sim.plant, sim._own, sim._err, sim.observation
+        F[X] = sim.x
+        sim.x = F[X]  # SUMO writes the positions straight into the frame
+        F[V], F[FF], F[XP], F[W], F[R] = plant.v, plant.f, plant.x, plant.w, plant.r
+        F[VPREV], F[ACC] = sim.sensing._v_prev, own.a
+        F[XREF], F[E], F[EDOT], F[EPS], F[EPSDOT], F[NU] = err.x_ref, err.e, err.e_dot, err.eps, err.eps_dot, err.nu
+        F[UMIN], F[UMAX] = obs.u_min, obs.u_max
+        F[VREF], F[AREF] = err.v_ref, err.a_ref
+        self._law_state(sim.controller)
+        self._plant_params(plant, sim)
+        bus = sim.bus
+        self.buf = bus._buf
+        I[I_PTR], I[I_DELAY], I[I_COMP] = bus._ptr, bus.delay, int(bool(bus.compensate))
+        P[P_TAU], P[P_DTC] = bus._tau, sim.dtc
+        topo = su.topology
+        self.A, self.in_weight, self.beta = topo.A, topo.in_weight, topo.beta
+        self.slots = sim.reference.slots
+        P[P_PLANDT] = sim.reference.plan.dt
+        self._atp_setup(sim.supervisor)
+        rec = sim.recorder
+        self.block, self.edges_rec = rec.block, rec.edges
+        self.state_names = tuple(sim.controller.state())
+        self.sblock = rec.state_block(self.state_names)
+        I[I_NSTATE] = len(self.state_names)
+        self.pending = False  # an observation is due at sim.j before the next control
+        self._slot = 0  # the recorder's slot for the current control period
+
+    # -- set-up ------------------------------------------------------------------
+    def _law_state(self, c) -> None:
+        from sumo_rail.controllers.fo_asmc import FOASMC as FO
+        from sumo_rail.controllers.pid import PID as PIDLaw
+
+        F, I, P, n = self.F, self.I, self.P, self.sim.n
+        p = c.params
+        self.xi_gain = c.xi_gain
+        self.theta = self.theta_b = np.zeros((3, n))
+        self.coef = np.zeros((3, 3))  # columns: mu, zeta, theta*
+        self.fstate, self.fcoef, self.fread = np.zeros((1, n)), np.zeros((1, 2)), np.zeros(1)
+        self.f0 = np.zeros(n)
+        self.davis0 = np.array(c.ctx.davis, dtype=float)
+        if type(c) is PIDLaw:
+            I[I_LAW] = PID
+            P[P_KP], P[P_KI], P[P_KD], P[P_IMAX] = p.kp, p.ki, p.kd, p.i_max
+            F[INTEG] = c._integral
+            return
+        P[P_LAM], P[P_K1], P[P_K2], P[P_BOUND] = p.lam, p.k1, p.k2, p.boundary
+        I[I_MODE] = c._mode
+        F[SIGMA], F[S] = c._sigma, c._s
+        if type(c) is not FO:
+            I[I_LAW] = SMC
+            self.theta = c._nominal
+            return
+        I[I_LAW] = FOASMC
+        I[I_ADAPT] = int(p.adaptation)
+        self.theta, self.theta_b = c._theta, c._theta_before
+        self.coef = np.concatenate((c._mu, c._zeta, c._theta_star), axis=1)
+        d = c._deriv
+        if d is None:
+            return
+        I[I_FRAC], I[I_RL], I[I_FK] = 1, int(d._rl), d._k
+        P[P_C1], P[P_RLC], P[P_BETA], P[P_RLF] = d._c1_local, d._rl_coef, d._beta, d._rl_first
+        self.fstate = d._state
+        self.fcoef = np.concatenate((d._soe_decay, d._soe_a), axis=1)
+        self.fread = d._soe_read
+        self.f0 = d._f0
+        F[FPREV] = d._prev  # the operator's previous sample (its fold needs it)
+        if c._y_prev is not None:  # pragma: no cover - reset() leaves the law before its first step
+            raise RuntimeError("the compiled stepper starts before the first control period")
+        if d._k:  # pragma: no cover - same
+            raise RuntimeError("the compiled stepper starts with an operator that has history")
+
+    def _plant_params(self, plant, sim) -> None:
+        I, P, m = self.I, self.P, plant.model
+        self.davis, self.dist = plant._davis, plant._d
+        self.fifo = plant._fifo if plant.delay_steps else np.zeros((1, sim.n))
+        I[I_NFIFO], I[I_HEAD], I[I_SUB] = plant.delay_steps, plant._head, plant.substeps
+        P[P_LAG], P[P_HXI], P[P_DT] = plant._lag, plant.h * plant._xi, plant.dt
+        P[P_TMAX], P[P_POWER], P[P_WKN] = m.traction_max, m.power, m.mass * m.g
+        P[P_BMAX] = m.brake_max
+        P[P_EBMAX] = m.brake_max if m.emergency_brake is None else m.emergency_brake
+        I[I_TCURVE], I[I_SHAPED] = int(m.traction_curve is not None), int(m.brake_shape is not None)
+        empty = ((0.0, 1.0), (0.0, 0.0))
+        tc, bs = m.traction_curve or empty, m.brake_shape or empty
+        self.tables = tuple(np.asarray(a, dtype=float) for a in (tc[0], tc[1], bs[0], bs[1]))
+
+    def _atp_setup(self, sup) -> None:
+        from sumo_rail.protection.atp import ATP
+
+        self.atp = sup if type(sup) is ATP else None
+        self.I[I_ATP] = int(self.atp is not None)
+        self.I[I_DIRTY] = 1
+        n = self.sim.n
+        if self.atp is None:
+            self.atp_arrays, self.margin = np.zeros((9, n)), np.zeros((1, n))
+            return
+        a = self.atp
+        self.P[P_ATPC] = a.model.length + a.conf + a.margin
+        self.P[P_CONF] = a.conf
+        self.margin = a.margin_sbi
+        self.atp_arrays = np.zeros((9, n))  # ceiling (5), valid until, static gate, far_mb, mb
+
+    def _atp_refresh(self) -> None:
+        """Copy what ATP's own last call left (its ceiling and gates) for the kernel's check."""
+        a, arr, I = self.atp, self.atp_arrays, self.I
+        if a._speeds is None or a._speeds is not self.sim.speeds:
+            I[I_DIRTY] = 1
+            return
+        arr[0:5] = a.ceiling
+        arr[5], arr[6], arr[7] = a._valid_until, a._gate_static, a._far_mb
+        I[I_DIRTY], I[I_ACTIVE], I[I_ANY] = 0, int(a._active), int(a._status_any)
+
+    # -- one control period -----------------------------------------------------------
+    def limits_changed(self) -> None:
+        """The limits in force changed (a timed restriction): ATP's next check is its own."""
+        self.I[I_DIRTY] = 1
+
+    def _kernel(self, phase: int, j: int) -> int:
+        sim = self.sim
+        plan = sim.reference.plan
+        if phase & CONTROL and self.I[I_FRAC] and self.I[I_FK] > 0:
+            np.matmul(self.fread, self.fstate, out=self.F[FOUT])  # the history read-out, as the operator does
+        row = j // sim.every
+        return period_kernel(phase, j, row, min(j + sim.every, sim.steps), sim.steps, self._slot,
+                             self.F, self.I, self.P, plan.x, plan.v, self.slots, self.A, self.in_weight, self.beta, self.xi_gain, self.davis0, self.theta, self.theta_b, self.coef, self.fstate, self.fcoef,
+                             self.f0, self.davis, self.dist, self.fifo, *self.tables, self.buf, self.atp_arrays,
+                             self.margin, self.block, self.edges_rec, sim.edges, self.sblock)
+
+    def observe(self) -> None:
+        """The pending observation at the current step (limits due now applied first)."""
+        sim = self.sim
+        if sim.events.due(sim.j):
+            sim._apply_limits(sim.j)
+        self._kernel(OBSERVE, sim.j)
+        self.pending = False
+
+    def control(self) -> np.ndarray:
+        """Control, supervise, record and step the plant at the current control instant; new speeds."""
+        sim = self.sim
+        j = sim.j
+        phase = CONTROL | FINISH
+        if self.pending:
+            if sim.events.due(j):
+                sim._apply_limits(j)
+            phase |= OBSERVE
+            self.pending = False
+        self._slot = sim.recorder.slot(j // sim.every)
+        out = self._kernel(phase, j)
+        if out != DONE:
+            self._finish_in_python(out, j)
+        return self.F[V]
+
+    def _finish_in_python(self, out: int, j: int) -> None:
+        sim, F = self.sim, self.F
+        t = j // sim.every * sim.dtc
+        if out == BAD_COMMAND:
+            checked_command(F[URAW].copy(), sim.n, sim.choice.label, t)  # raises, naming train and value
+        atp = self.atp
+        atp._row = j // sim.every
+        own = Measurement(F[X].copy(), F[V].copy(), F[ACC].copy())
+        u = atp.supervise(t, F[U].copy(), own, own.x)
+        F[U] = u
+        F[MASK] = atp.overridden
+        F[EMERG] = 0.0 if atp.emergency is None else atp.emergency
+        self.I[I_EBSET] = int(atp.emergency is not None)
+        self._atp_refresh()
+        self._kernel(FINISH, j)
+
+    def plant_step(self, j: int) -> np.ndarray:
+        """A SUMO step between control instants: the held command through the plant."""
+        self._kernel(PLANT, j)
+        return self.F[V]
+
+    # -- hand-back ------------------------------------------------------------------
+    def observation(self):
+        """What the controllers observe now (an :class:`~sumo_rail.controllers.Observation`, copies)."""
+        from sumo_rail.controllers import Observation
+
+        if self.pending:
+            self.observe()
+        F, sim = self.F, self.sim
+        return Observation(t=sim.j // sim.every * sim.dtc, eps=F[EPS].copy(), eps_dot=F[EPSDOT].copy(),
+                           v=F[V].copy(), nu=F[NU].copy(), grade=np.zeros(sim.n), u_min=F[UMIN].copy(),
+                           u_max=F[UMAX].copy())
+
+    def sync(self) -> None:
+        """Write the state back into the parts (plant, sensing, bus, controller, ATP)."""
+        sim, F, I = self.sim, self.F, self.I
+        p = sim.plant
+        p.x, p.v, p.f, p.w, p.r, p.u_applied = F[XP].copy(), F[V].copy(), F[FF].copy(), F[W].copy(), F[R].copy(), \
+            F[UAPP].copy()
+        p.k, p._head = sim.j, int(I[I_HEAD])
+        sim.sensing._v_prev = F[VPREV].copy()
+        sim.bus._ptr = int(I[I_PTR])
+        sim.u = F[U].copy()
+        c = sim.controller
+        if I[I_LAW] == PID:
+            c._integral = F[INTEG].copy()
+        else:
+            c._sigma = F[SIGMA].copy()
+        d = getattr(c, "_deriv", None)
+        if d is not None:
+            d._k, d._prev = int(I[I_FK]), F[FPREV].copy()
+            c._y_prev = None if d._k == 0 else F[Y].copy()
+        if self.atp is not None:
+            self.atp._row = (sim.j + sim.every - 1) // sim.every
+
+
+# --------------------------------------------------------------------------- kernels
+@njit(cache=True, inline="always")
+def _interp(x, xp, fp):
+    """``np.interp(x, xp, fp)`` for one float, with NumPy's rules (ends held, exact knots exact)."""
+    last = xp.shape[0] - 1
+    if x != x:
+        return x
+    if x < xp[0]:
+        return fp[0]
+    if x >= xp[last]:
+        return fp[last]
+    lo, hi = 0, last
+    while hi - lo > 1:  # xp[lo] <= x < xp[hi]
+        mid = (lo + hi) // 2
+        if xp[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    if xp[lo] == x:
+        return fp[lo]
+    slope = (fp[lo + 1] - fp[lo]) / (xp[lo + 1] - xp[lo])
+    y = slope * (x - xp[lo]) + fp[lo]
+    if y != y:
+        y = slope * (x - xp[lo + 1]) + fp[lo + 1]
+        if y != y and fp[lo] == fp[lo + 1]:
+            y = fp[lo]
+    return y
+
+
+@njit(cache=True, inline="always")
+def _traction(v, I, P, tc_x, tc_y):
+    """``TrainModel.traction_limit`` for one speed."""
+    if I[I_TCURVE]:
+        return _interp(v, tc_x, tc_y)
+    pl = P[P_POWER] / (P[P_WKN] * kernels._max(v, 1e-3)) * 1000.0
+    tmax = P[P_TMAX]
+    return tmax if (tmax <= pl or tmax != tmax) else pl
+
+
+@njit(cache=True, inline="always")
+def _lower(v, I, P, bs_x, bs_y):
+    """The plant's lower envelope ``−B(v)`` for one speed."""
+    if I[I_SHAPED]:
+        return -(P[P_BMAX] * _interp(v, bs_x, bs_y))
+    return -P[P_BMAX]
+
+
+@njit(cache=True)
+def _observe(j, jn, F, I, P, plan_x, plan_v, slots, A, in_weight, beta, buf, tc_x, tc_y, bs_x, bs_y):
+    """Exact sensing, the platoon reference, the message bus, the errors and the envelope at step ``j``."""
+    n = F.shape[1]
+    dtc = P[P_DTC]
+    vr = plan_v[j]
+    ar = (plan_v[jn] - vr) / ((jn - j) * P[P_PLANDT])
+    d = I[I_DELAY]
+    ptr = (I[I_PTR] + 1) % (d + 1)
+    I[I_PTR] = ptr
+    old = (ptr - d) % (d + 1)
+    tau = P[P_TAU]
+    for i in range(n):
+        F[ACC, i] = (F[V, i] - F[VPREV, i]) / dtc
+        F[VPREV, i] = F[V, i]
+        F[XREF, i] = plan_x[j] - slots[i]
+        F[VREF, i] = vr
+        F[AREF, i] = ar
+        buf[ptr, 0, i], buf[ptr, 1, i], buf[ptr, 2, i] = F[X, i], F[V, i], F[ACC, i]
+    for i in range(n):
+        o0, o1, o2 = buf[old, 0, i], buf[old, 1, i], buf[old, 2, i]
+        if I[I_COMP] and d:
+            F[NBX, i] = o0 + (o1 + 0.5 * o2 * tau) * tau
+            F[NBV, i] = o1 + o2 * tau
+        else:
+            F[NBX, i], F[NBV, i] = o0, o1
+        F[NBA, i] = o2
+    kernels.neighbourhood(F[X], F[V], F[NBX], F[NBV], F[NBA], F[XREF], F[VREF], F[AREF], in_weight, A, beta,
+                          F[E], F[EDOT], F[EPS], F[EPSDOT], F[NU])
+    for i in range(n):
+        F[UMIN, i] = _lower(F[V, i], I, P, bs_x, bs_y)
+        F[UMAX, i] = _traction(F[V, i], I, P, tc_x, tc_y)
+
+
+@njit(cache=True, inline="always")
+def _min(a, b):
+    """``np.minimum`` for two floats (``a`` on ties and when ``a`` is NaN, as NumPy does)."""
+    return a if (a <= b or a != a) else b
+
+
+@njit(cache=True)
+def _fractional(F, I, P, fstate, fcoef, f0):
+    """``y = D^{1−α} ε`` into ``F[Y]`` and its increment rate into ``F[DY]``, as the operator's ``_push``
+    and FO-ASMC's ``_law`` do; the history read-out is already in ``F[FOUT]``."""
+    n = F.shape[1]
+    k = I[I_FK]
+    I[I_FK] = k + 1
+    if k == 0:
+        for i in range(n):
+            f0[i] = F[EPS, i]
+            F[FPREV, i] = F[EPS, i]
+            F[Y, i] = P[P_RLF] * F[EPS, i] if I[I_RL] else 0.0
+            F[DY, i] = 0.0
+    else:
+        rl_term = (P[P_RLC] * float(k) ** (-P[P_BETA])) if I[I_RL] else 0.0
+        out = F[FOUT]
+        kernels.soe_fold_derivative(out, F[EPS], F[FPREV], P[P_C1], fcoef[:, 1:2], fstate, rl_term, f0)
+        for i in range(n):
+            F[DY, i] = (out[i] - F[Y, i]) / P[P_DTC]
+            F[Y, i] = out[i]
+    # The next read-out sees the memory one period older (the operator decays it before reading).
+    kernels.soe_decay(fstate, fcoef[:, 0:1])
+
+
+@njit(cache=True)
+def _law(F, I, P, in_weight, xi_gain, davis0, theta, theta_b, coef, fstate, fcoef, f0):
+    """The law's command into ``F[URAW]`` (PID, SMC or FO-ASMC, as their ``_law``); False if not finite."""
+    law = I[I_LAW]
+    if law == PID:
+        F[INTEGB] = F[INTEG]
+        kernels.pid_command(F[URAW], F[Y], F[INTEG], F[EPS], F[EPSDOT], F[V], F[ZERO], F[NU], xi_gain, in_weight,
+                            davis0, P[P_DTC], P[P_KP], P[P_KI], P[P_KD], P[P_IMAX], F[UMIN], F[UMAX])
+        F[INTEG] = F[Y]
+    else:
+        if law == SMC or I[I_FRAC] == 0:  # σ on ε itself (SMC; FO-ASMC with α = 1)
+            y, dy = F[EPS], F[EPSDOT]
+        else:
+            _fractional(F, I, P, fstate, fcoef, f0)
+            y, dy = F[Y], F[DY]
+        kernels.sliding_surface(F[EPSDOT], y, P[P_LAM], I[I_MODE], P[P_BOUND], F[SIGMA], F[S])
+        kernels.fo_asmc_command(F[URAW], F[SIGMA], F[S], dy, F[V], F[ZERO], F[NU], xi_gain, theta,
+                                P[P_LAM], P[P_K1], P[P_K2])
+        if law == FOASMC and I[I_ADAPT]:
+            theta_b[:, :] = theta
+            kernels.adapt(theta, F[SIGMA], F[V], xi_gain, coef[:, 0:1], coef[:, 1:2], coef[:, 2:3], P[P_DTC])
+    ok = True
+    for i in range(F.shape[1]):
+        u = F[URAW, i]
+        if u - u != 0.0:  # NaN or ±inf: left for checked_command to name
+            ok = False
+        F[U, i] = _min(kernels._max(u, F[UMIN, i]), F[UMAX, i])  # Controller.step's clip
+    return ok
+
+
+@njit(cache=True)
+def _atp_quick(row, F, P, atp, margin):
+    """ATP's ceiling-speed supervision when nothing else is due (see ``ATP.supervise``); False: ATP must run."""
+    n = F.shape[1]
+    conf = P[P_CONF]
+    c = P[P_ATPC]
+    for i in range(n):
+        xf = F[X, i] + conf if conf != 0.0 else F[X, i]
+        if xf >= atp[5, i]:  # the limit over the train changes: ATP refreshes its ceiling
+            return False
+        mb = np.inf if i == 0 else F[X, i - 1] - c  # moving block: rear of the train ahead, less the margins
+        if xf >= _min(atp[6, i], mb - atp[7, i]):  # some target may lower a limit now
+            return False
+    for i in range(n):
+        if F[V, i] > atp[3, i]:  # above the permitted speed
+            return False
+    if row < margin.shape[0]:
+        for i in range(n):
+            margin[row, i] = atp[1, i] - F[V, i]
+    return True
+
+
+@njit(cache=True)
+def _restore(F, I, theta, theta_b):
+    """The law's anti-windup where protection replaced the command (the laws' ``overridden``)."""
+    law = I[I_LAW]
+    for i in range(F.shape[1]):
+        if F[MASK, i] != 0.0:
+            if law == PID:
+                F[INTEG, i] = F[INTEGB, i]
+            elif law == FOASMC:
+                for c in range(3):
+                    theta[c, i] = theta_b[c, i]
+
+
+@njit(cache=True)
+def _record(j, k, F, I, theta, dist, block, edges_rec, edges, sblock):
+    """Row ``k`` of the recorder before the plant step (``w`` and ``r`` come after it)."""
+    n = F.shape[1]
+    law = I[I_LAW]
+    src = (X, V, XREF, VREF, AREF, U, FF, W, R, W, E, EDOT, EPS, EPSDOT, XP, ACC)
+    for c in range(16):
+        if c == 7 or c == 8:  # w, r: after the plant step
+            continue
+        for i in range(n):
+            block[c, k, i] = dist[j, i] if c == 9 else F[src[c], i]
+    for i in range(n):
+        edges_rec[k, i] = edges[i]
+        if law == PID:
+            sblock[0, k, i] = F[INTEG, i]
+        else:
+            sblock[0, k, i] = F[SIGMA, i]
+            if law == FOASMC:
+                for c in range(3):
+                    sblock[1 + c, k, i] = theta[c, i]
+
+
+@njit(cache=True)
+def _plant(j, F, I, P, davis, dist, fifo, tc_x, tc_y, bs_x, bs_y, control):
+    """``Plant.step``: dead time, envelope, emergency brake, then the plant kernel, in place."""
+    n = F.shape[1]
+    nf = I[I_NFIFO]
+    head = I[I_HEAD]
+    for i in range(n):
+        u = F[U, i]
+        if nf:
+            held = fifo[head, i]
+            fifo[head, i] = u
+            u = held
+        v = F[V, i]
+        umax = F[UMAX, i] if control else _traction(v, I, P, tc_x, tc_y)
+        u = _min(kernels._max(u, _lower(v, I, P, bs_x, bs_y)), umax)
+        if I[I_EBSET] and F[EMERG, i] != 0.0:
+            shape = _interp(v, bs_x, bs_y) if I[I_SHAPED] else 1.0
+            u = -(P[P_EBMAX] * shape)
+        F[UAPP, i] = u
+    if nf:
+        I[I_HEAD] = (head + 1) % nf
+    kernels.plant_step(F[UAPP], F[FF], F[V], F[XP], davis[0, j], davis[1, j], davis[2, j], F[ZERO], dist[j],
+                       P[P_LAG], P[P_HXI], I[I_SUB], P[P_DT], F[FF], F[V], F[XP], F[W])
+
+
+@njit(cache=True)
+def period_kernel(phase, j, row, jn, steps, k, F, I, P, plan_x, plan_v, slots, A, in_weight, beta, xi_gain, davis0,
+                  theta, theta_b, coef, fstate, fcoef, f0, davis, dist, fifo, tc_x, tc_y, bs_x, bs_y, buf, atp,
+                  margin, block, edges_rec, edges, sblock):
+    """One step of the compiled stepper: the phases in ``phase`` (OBSERVE, CONTROL, FINISH, PLANT) at step ``j``.
+
+    Returns DONE, SUPERVISE (ATP must supervise this period: FINISH is left to the caller) or BAD_COMMAND.
+    """
+    if phase & OBSERVE:
+        _observe(j, jn, F, I, P, plan_x, plan_v, slots, A, in_weight, beta, buf, tc_x, tc_y, bs_x, bs_y)
+    if phase & CONTROL:
+        if not _law(F, I, P, in_weight, xi_gain, davis0, theta, theta_b, coef, fstate, fcoef, f0):
+            return BAD_COMMAND
+        F[MASK] = 0.0
+        if I[I_ATP]:
+            if I[I_DIRTY] or I[I_ACTIVE] or I[I_ANY] or not _atp_quick(row, F, P, atp, margin):
+                return SUPERVISE
+            F[EMERG] = 0.0
+            I[I_EBSET] = 0
+    if phase & FINISH:
+        _restore(F, I, theta, theta_b)
+        _record(j, k, F, I, theta, dist, block, edges_rec, edges, sblock)
+        _plant(j, F, I, P, davis, dist, fifo, tc_x, tc_y, bs_x, bs_y, True)
+        for i in range(F.shape[1]):
+            block[7, k, i] = F[W, i]
+            block[8, k, i] = F[R, i]
+    if phase & PLANT:
+        _plant(j, F, I, P, davis, dist, fifo, tc_x, tc_y, bs_x, bs_y, False)
+    return DONE

@@ -41,16 +41,17 @@ from sumo_rail.kernels import njit
 
 # Rows of the frame F (one value per train each).
 (X, V, FF, XP, W, R, VPREV, ACC, XREF, E, EDOT, EPS, EPSDOT, NU, UMIN, UMAX, U, URAW, NBX, NBV, NBA, VREF, AREF,
- UAPP, MASK, EMERG, SIGMA, S, Y, FPREV, DY, FOUT, INTEG, INTEGB, ZERO) = range(35)
-NF = 35
+ UAPP, MASK, EMERG, SIGMA, S, Y, FPREV, DY, FOUT, INTEG, INTEGB, ZERO, LIM, _L1, _L2, _L3, _L4, EOA, SVL, MARGIN,
+ STATUS) = range(44)
+NF = 44
 # Integer state I.
 (I_LAW, I_MODE, I_FRAC, I_RL, I_FK, I_ADAPT, I_PTR, I_DELAY, I_COMP, I_NFIFO, I_HEAD, I_SUB, I_TCURVE, I_SHAPED,
  I_ATP, I_DIRTY, I_ACTIVE, I_ANY, I_EBSET, I_NSTATE) = range(20)
 NI = 20
 # Float parameters P.
 (P_LAM, P_K1, P_K2, P_BOUND, P_KP, P_KI, P_KD, P_IMAX, P_C1, P_RLC, P_BETA, P_RLF, P_DTC, P_TAU, P_LAG, P_HXI,
- P_DT, P_TMAX, P_POWER, P_WKN, P_BMAX, P_EBMAX, P_ATPC, P_CONF, P_PLANDT) = range(25)
-NP = 25
+ P_DT, P_TMAX, P_POWER, P_WKN, P_BMAX, P_EBMAX, P_ATPC, P_CONF, P_PLANDT, P_LINE, P_RELEASE) = range(27)
+NP = 27
 # Laws.
 PID, SMC, FOASMC = 0, 1, 2
 # Kernel phases (bit flags).
@@ -203,27 +204,46 @@ class FastLoop:
         from sumo_rail.protection.atp import ATP
 
         self.atp = sup if type(sup) is ATP else None
-        self.I[I_ATP] = int(self.atp is not None)
-        self.I[I_DIRTY] = 1
-        n = self.sim.n
+        I, P, n = self.I, self.P, self.sim.n
+        I[I_ATP], I[I_DIRTY] = int(self.atp is not None), 1
+        #: ceiling (5 rows), valid until, static gate, far_mb, stop authority; then the status seen last
+        self.atp_arrays, self.sprev = np.zeros((9, n)), np.zeros(n, dtype=np.int8)
+        self.drops = np.zeros((7, 0))  # drop position, its goal S(V_t + dV_ebi), its five floors
         if self.atp is None:
-            self.atp_arrays, self.margin = np.zeros((9, n)), np.zeros((1, n))
+            self.margin, self.status = np.zeros((1, n)), np.zeros((1, n), dtype=np.int8)
+            self.tabs, self.tabv = np.zeros((9, 2)), np.array([0.0, 1.0])
             return
         a = self.atp
-        self.P[P_ATPC] = a.model.length + a.conf + a.margin
-        self.P[P_CONF] = a.conf
-        self.margin = a.margin_sbi
-        self.atp_arrays = np.zeros((9, n))  # ceiling (5), valid until, static gate, far_mb, mb
+        P[P_ATPC], P[P_CONF] = a.model.length + a.conf + a.margin, a.conf
+        P[P_LINE], P[P_RELEASE] = a.line.length, a.spec.release_speed
+        self.margin, self.status = a.margin_sbi, a.status
+        T, acc = a._curve
+        eb = [a.eb._table(T, acc, x) for x in a._eb_shift]
+        sb = [a.sb._table(T, acc, x) for x in a._sb_shift]
+        self.tabv = eb[0][1]
+        if any(t[1].shape != self.tabv.shape or not np.array_equal(t[1], self.tabv) for t in eb + sb):
+            raise RuntimeError("ATP's braking tables do not share one speed grid")  # pragma: no cover
+        self.tabs = np.stack([t[0] for t in eb + sb])  # rows 0-4: emergency family, 5-8: service family
 
     def _atp_refresh(self) -> None:
-        """Copy what ATP's own last call left (its ceiling and gates) for the kernel's check."""
+        """Copy what ATP's own last call left (ceiling, gates, drops, status) for the kernel's check."""
         a, arr, I = self.atp, self.atp_arrays, self.I
         if a._speeds is None or a._speeds is not self.sim.speeds:
             I[I_DIRTY] = 1
             return
         arr[0:5] = a.ceiling
         arr[5], arr[6], arr[7] = a._valid_until, a._gate_static, a._far_mb
+        arr[8] = a.stops + a.spec.stop_allowance
+        if self.drops.shape[1] != a._drop_at.size or a._drop_at.size:
+            self.drops = np.concatenate((a._drop_at[None], a._drop_goal[None], a._drop_floor[:, 0, :]))
+        self.sprev[:] = a._status_prev
         I[I_DIRTY], I[I_ACTIVE], I[I_ANY] = 0, int(a._active), int(a._status_any)
+
+    def _atp_hand_back(self) -> None:
+        """ATP's status memory from the kernel (before ATP itself runs)."""
+        a = self.atp
+        a._status_prev = self.sprev.copy()
+        a._status_any = bool(self.I[I_ANY])
 
     # -- one control period -----------------------------------------------------------
     def limits_changed(self) -> None:
@@ -239,7 +259,8 @@ class FastLoop:
         return period_kernel(phase, j, row, min(j + sim.every, sim.steps), sim.steps, self._slot,
                              self.F, self.I, self.P, plan.x, plan.v, self.slots, self.A, self.in_weight, self.beta, self.xi_gain, self.davis0, self.theta, self.theta_b, self.coef, self.fstate, self.fcoef,
                              self.f0, self.davis, self.dist, self.fifo, *self.tables, self.buf, self.atp_arrays,
-                             self.margin, self.block, self.edges_rec, sim.edges, self.sblock)
+                             self.sprev, self.drops, self.tabs, self.tabv, self.margin, self.status, self.block,
+                             self.edges_rec, sim.edges, self.sblock)
 
     def observe(self) -> None:
         """The pending observation at the current step (limits due now applied first)."""
@@ -272,6 +293,7 @@ class FastLoop:
             checked_command(F[URAW].copy(), sim.n, sim.choice.label, t)  # raises, naming train and value
         atp = self.atp
         atp._row = j // sim.every
+        self._atp_hand_back()
         own = Measurement(F[X].copy(), F[V].copy(), F[ACC].copy())
         u = atp.supervise(t, F[U].copy(), own, own.x)
         F[U] = u
@@ -319,6 +341,7 @@ class FastLoop:
             c._y_prev = None if d._k == 0 else F[Y].copy()
         if self.atp is not None:
             self.atp._row = (sim.j + sim.every - 1) // sim.every
+            self._atp_hand_back()
 
 
 # --------------------------------------------------------------------------- kernels
@@ -463,24 +486,87 @@ def _law(F, I, P, in_weight, xi_gain, davis0, theta, theta_b, coef, fstate, fcoe
 
 
 @njit(cache=True)
-def _atp_quick(row, F, P, atp, margin):
-    """ATP's ceiling-speed supervision when nothing else is due (see ``ATP.supervise``); False: ATP must run."""
+def _authority(F, P, atp, drops, tabs, tabv):
+    """ATP's ``_limits_near``: the lowest of ceiling, end-of-authority and drop limits into ``F[LIM:LIM+5]``."""
     n = F.shape[1]
-    conf = P[P_CONF]
-    c = P[P_ATPC]
+    conf, c = P[P_CONF], P[P_ATPC]
+    for i in range(n):
+        xf = F[X, i] + conf if conf != 0.0 else F[X, i]
+        mb = np.inf if i == 0 else F[X, i - 1] - c
+        eoa = _min(atp[8, i], mb)
+        svl = _min(P[P_LINE], mb)
+        F[EOA, i] = eoa
+        d_svl, d_eoa = svl - xf, eoa - xf
+        release = _min(_interp(svl - eoa + 0.0, tabs[0], tabv), P[P_RELEASE])
+        for r in range(5):
+            lim = _interp(d_svl + 0.0, tabs[r], tabv)
+            if r > 0:
+                lim = _min(lim, _interp(d_eoa + 0.0, tabs[4 + r], tabv))
+            lim = kernels._max(lim, release)
+            lim = _min(atp[r, i], lim)  # the ceiling
+            for k in range(drops.shape[1]):
+                d = drops[0, k] - xf
+                if not d > 0.0:  # a drop under the front is the ceiling's business
+                    d = np.inf
+                lim = _min(lim, kernels._max(_interp(d + drops[1, k], tabs[r], tabv), drops[2 + r, k]))
+            F[LIM + r, i] = lim
+
+
+@njit(cache=True)
+def _atp_check(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status):
+    """``ATP.supervise`` for a period in which it would not intervene nor open or close an event.
+
+    Returns False (nothing written) when ATP must run itself: its limits are to be brought up
+    to date, an intervention is on or due, or an event starts or ends.
+    """
+    n = F.shape[1]
+    if I[I_DIRTY] or I[I_ACTIVE]:
+        return False
+    conf, c = P[P_CONF], P[P_ATPC]
+    near = False
     for i in range(n):
         xf = F[X, i] + conf if conf != 0.0 else F[X, i]
         if xf >= atp[5, i]:  # the limit over the train changes: ATP refreshes its ceiling
             return False
         mb = np.inf if i == 0 else F[X, i - 1] - c  # moving block: rear of the train ahead, less the margins
         if xf >= _min(atp[6, i], mb - atp[7, i]):  # some target may lower a limit now
-            return False
+            near = True
+    if near:
+        _authority(F, P, atp, drops, tabs, tabv)
+        for i in range(n):
+            if (F[X, i] - conf) > F[EOA, i]:  # past the end of authority: train trip
+                return False
+    else:
+        for r in range(5):
+            F[LIM + r] = atp[r]
+    over_p = False
     for i in range(n):
-        if F[V, i] > atp[3, i]:  # above the permitted speed
+        v = F[V, i]
+        if v > F[LIM + 2, i]:  # above the warning limit: ATP warns or intervenes
             return False
+        F[MARGIN, i] = F[LIM + 1, i] - v
+        over_p = over_p or v > F[LIM + 3, i]
+    changed, worst, anyst = False, 0, False
+    for i in range(n):
+        st = 0
+        if near or over_p:
+            v = F[V, i]
+            st = int(v > F[LIM + 4, i]) + int(v > F[LIM + 3, i])
+        F[STATUS, i] = st
+        changed = changed or st != sprev[i]
+        worst = max(worst, sprev[i])
+        anyst = anyst or st != 0
+    if changed and worst >= 3:  # a warning or an intervention ends: an event closes
+        return False
     if row < margin.shape[0]:
         for i in range(n):
-            margin[row, i] = atp[1, i] - F[V, i]
+            margin[row, i] = F[MARGIN, i]
+            if near or over_p:
+                status[row, i] = np.int8(F[STATUS, i])
+    if changed and (near or over_p or I[I_ANY]):
+        for i in range(n):
+            sprev[i] = np.int8(F[STATUS, i])
+        I[I_ANY] = int(anyst)
     return True
 
 
@@ -547,7 +633,7 @@ def _plant(j, F, I, P, davis, dist, fifo, tc_x, tc_y, bs_x, bs_y, control):
 @njit(cache=True)
 def period_kernel(phase, j, row, jn, steps, k, F, I, P, plan_x, plan_v, slots, A, in_weight, beta, xi_gain, davis0,
                   theta, theta_b, coef, fstate, fcoef, f0, davis, dist, fifo, tc_x, tc_y, bs_x, bs_y, buf, atp,
-                  margin, block, edges_rec, edges, sblock):
+                  sprev, drops, tabs, tabv, margin, status, block, edges_rec, edges, sblock):
     """One step of the compiled stepper: the phases in ``phase`` (OBSERVE, CONTROL, FINISH, PLANT) at step ``j``.
 
     Returns DONE, SUPERVISE (ATP must supervise this period: FINISH is left to the caller) or BAD_COMMAND.
@@ -559,7 +645,7 @@ def period_kernel(phase, j, row, jn, steps, k, F, I, P, plan_x, plan_v, slots, A
             return BAD_COMMAND
         F[MASK] = 0.0
         if I[I_ATP]:
-            if I[I_DIRTY] or I[I_ACTIVE] or I[I_ANY] or not _atp_quick(row, F, P, atp, margin):
+            if not _atp_check(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status):
                 return SUPERVISE
             F[EMERG] = 0.0
             I[I_EBSET] = 0

@@ -1,0 +1,124 @@
+"""The compiled stepper (sumo_rail.sim.fast) against the part-by-part stepper, on real SUMO.
+
+Both must give bit-identical series, controller signals, ATP records and
+events; where the compiled stepper does not apply it must say why and the
+run must go through the parts.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sumo_rail.config.scenario import load_scenario
+from sumo_rail.sim.cosim import CoSimulation
+
+from conftest import write_scenario
+
+
+def _both(s, controller: str):
+    out = []
+    for compiled in (False, True):
+        sim = CoSimulation(s, controller, compiled=compiled)
+        sim.reset()
+        while sim.step():
+            pass
+        out.append((sim.result(), sim.compiled_reason))
+        sim.close()
+    return out
+
+
+def _assert_identical(a, b) -> None:
+    assert a.series.keys() == b.series.keys() and a.states.keys() == b.states.keys()
+    for k in a.series:
+        assert np.array_equal(a.series[k], b.series[k], equal_nan=True), k
+    for k in a.states:
+        assert np.array_equal(a.states[k], b.states[k], equal_nan=True), k
+    sa, sb = a.supervision, b.supervision
+    assert sa["mode"] == sb["mode"]
+    for k in ("status", "margin_sbi"):
+        if k in sa:
+            assert np.array_equal(sa[k], sb[k], equal_nan=True), k
+    assert sa.get("events") == sb.get("events")
+
+
+@pytest.fixture(scope="module")
+def atp_line(tmp_path_factory):
+    """45 km: 70 m/s, 40 m/s over km 20-24, 70 m/s."""
+    from sumo_rail.network.build import build_network
+
+    folder = tmp_path_factory.mktemp("fast_line")
+    (folder / "l.nod.xml").write_text(
+        '<nodes><node id="a" x="0" y="0"/><node id="b" x="20000" y="0"/>'
+        '<node id="c" x="24000" y="0"/><node id="d" x="45000" y="0"/></nodes>')
+    (folder / "l.edg.xml").write_text(
+        '<edges><edge id="ab" from="a" to="b" speed="70" allow="rail_fast"/>'
+        '<edge id="bc" from="b" to="c" speed="40" allow="rail_fast"/>'
+        '<edge id="cd" from="c" to="d" speed="70" allow="rail_fast"/></edges>')
+    return build_network(folder)
+
+
+@pytest.mark.parametrize("controller", ["pid", "smc", "fo-asmc"])
+def test_paper_scenario_is_bit_identical(short_paper, controller):
+    (a, why_a), (b, why_b) = _both(load_scenario(short_paper, {"duration": 120}), controller)
+    assert why_a == "compiled=False" and why_b is None  # the second run really was compiled
+    _assert_identical(a, b)
+
+
+@pytest.mark.parametrize("controller", ["pid", "fo-asmc"])
+def test_interventions_and_a_sudden_restriction_are_bit_identical(tmp_path, atp_line, controller):
+    """A restriction on the leader's edge at 300 s forces service and emergency interventions,
+    events, the laws' anti-windup and the hand-over between the kernel and ATP's own code."""
+    s = load_scenario(write_scenario(tmp_path, f"""
+        network: {atp_line}
+        duration: 420
+        train: {{preset: CRH380A}}
+        formation: {{count: 3, spacing: 4000, last_position: 1000, initial_position_error: 3}}
+        reference: {{stop_at: 44000}}
+        speed_restrictions:
+          - {{edges: [ab], speed: 25, start: 300, end: 380}}
+          - {{edges: [ab], speed: 30, start: 200, end: 260}}
+        disturbance: {{scale: 1.0}}
+        """))
+    (a, _), (b, why) = _both(s, controller)
+    assert why is None
+    kinds = {e["kind"] for e in a.supervision["events"]}
+    assert {"service", "emergency"} <= kinds, kinds  # the case really exercised ATP's interventions
+    _assert_identical(a, b)
+
+
+def test_alpha_one_smc_switch_and_no_protection_are_bit_identical(tmp_path, short_paper):
+    s = load_scenario(short_paper, {"duration": 60, "protection.mode": "off"})
+    (a, _), (b, why) = _both(s, "smc")
+    assert why is None and b.supervision["mode"] == "off"
+    _assert_identical(a, b)
+    preset = write_scenario(tmp_path, "type: fo-asmc\nparams: {lam: 0.5, alpha: 1.0, k1: 0.5, k2: 0.01, "
+                                      "switching: sat}\n", "fo1.yaml")
+    (a, _), (b, why) = _both(load_scenario(short_paper, {"duration": 60}), str(preset))
+    assert why is None
+    _assert_identical(a, b)
+
+
+def test_unsupported_configurations_name_why(short_paper):
+    s = load_scenario(short_paper, {"duration": 5, "sensing.preset": "typical"})
+    sim = CoSimulation(s, "pid")
+    sim.reset()
+    assert sim.compiled_reason == "sensors that are not exact" and sim._fast is None
+    while sim.step():
+        pass
+    assert sim.result().series["x"].shape[0] == 50
+    sim.close()
+
+
+def test_observation_between_steps_is_the_parts_one(short_paper):
+    s = load_scenario(short_paper, {"duration": 3})
+    obs = []
+    for compiled in (False, True):
+        sim = CoSimulation(s, "fo-asmc", compiled=compiled)
+        first = sim.reset()
+        seen = [first.eps.copy()]
+        while sim.step():
+            seen.append(sim.observation.eps.copy())
+        obs.append(np.array(seen))
+        sim.close()
+    assert np.array_equal(obs[0], obs[1])

@@ -15,6 +15,7 @@ from typing import Callable
 
 import numpy as np
 
+from sumo_rail.kernels import njit
 from sumo_rail.network.line import Line
 
 
@@ -114,30 +115,25 @@ class Planner:
         x, v, a, shortfalls, k0 = self._start(previous, from_step)
         N = self.steps + 1
         dt, acc, dec = self.dt, self.accel, self.decel
-        s_list, lim_list = s.tolist(), lim.tolist()
-        seg = int(np.searchsorted(s, x[k0], side="right") - 1)
-        first = 0  # first drop not yet passed
-        bdt = dec * dt
-        xk, vk = float(x[k0]), float(v[k0])
-        limited: list[tuple[int, float, float, float]] = []
-        for k in range(k0, N - 1):
-            while seg + 1 < len(s_list) and s_list[seg + 1] <= xk:
-                seg += 1
-            while first < len(drop_s) and drop_s[first] <= xk and drop_v[first] > 0:
-                first += 1
-            a_k = self._rate(vk, xk)
-            cap = _braking_cap(min(vk + a_k * dt, lim_list[seg]), xk, drop_s[first:], drop_v[first:], bdt, dec)
-            vn = max(cap, 0.0)
-            if a_k < acc and vn == vk + a_k * dt:
-                limited.append((k, xk, vk, a_k))
-            if vn < vk - bdt * (1.0 + 1e-6):
-                # Cannot brake harder than the reference rate: meet the target late.
-                vn = vk - bdt
-                shortfalls.append(k)
-            a[k] = (vn - vk) / dt
-            vk = vn
-            xk = xk + vn * dt
-            v[k + 1], x[k + 1] = vk, xk
+        env = getattr(self.accel_limit, "__self__", None)
+        if env is not None and getattr(env, "accel", None) != self.accel_limit:
+            env = None
+        if self.accel_limit is not None and env is None:  # pragma: no cover - a plug-in envelope
+            raise TypeError("the planner's accel_limit must be an Envelope's accel")
+        tables = ((np.asarray(env.a_speed), np.asarray(env.r_hi), env.dv, env.dx, env._nv, env._nx)
+                  if env is not None else (np.zeros(1), np.zeros(1), 1.0, 1.0, 0, 0))
+        out = np.zeros(N, dtype=np.int64)  # per step: bit 1 envelope-limited, bit 2 shortfall
+        lim_k = np.zeros((N, 3))  # the limited steps' (x, v, a)
+        failed = _plan_loop(k0, N, x, v, a, s, lim, np.asarray(drop_s, float), np.asarray(drop_v, float), dt, acc,
+                            dec, self.n, self.spacing, self.stop_at, env is not None, *tables, out, lim_k)
+        if failed >= 0:
+            from sumo_rail.planning.trainplan import InfeasiblePlan
+
+            raise InfeasiblePlan(f"formation: cannot start with train 1 near km {x[failed] / 1000:.2f}: the line "
+                                 "resistance under a train is above what its traction envelope gives")
+        shortfalls.extend(np.flatnonzero(out & 2).tolist())
+        ks = np.flatnonzero(out & 1)
+        limited = [(int(k), float(lim_k[k, 0]), float(lim_k[k, 1]), float(lim_k[k, 2])) for k in ks]
         a[N - 1] = 0.0
         notes = [n.text(acc) for n in _stretches("formation (train 1)", limited, dt)]
         if previous is not None:
@@ -176,6 +172,67 @@ class Planner:
             raise InfeasiblePlan(f"formation: cannot start with train 1 near km {xk / 1000:.2f}: the line "
                                  "resistance under a train is above what its traction envelope gives")
         return a_k
+
+
+@njit(cache=True)
+def _plan_loop(k0, N, x, v, a, s, lim, drop_s, drop_v, dt, acc, dec, n, spacing, stop_at, has_env, a_speed, r_hi,
+               env_dv, env_dx, nv, nx, out, lim_k):
+    """The planner's step loop (compiled; the operations of the Python loop it replaced, in its order).
+
+    Fills ``x, v, a`` from step ``k0``; marks envelope-limited steps (bit 1) and shortfalls (bit 2) in
+    ``out`` (the limited steps' ``x, v, a`` in ``lim_k``). Returns −1, or the step where the
+    formation cannot start.
+    """
+    seg = 0
+    while seg + 1 < s.size and s[seg + 1] <= x[k0]:
+        seg += 1
+    first = 0
+    bdt = dec * dt
+    xk, vk = x[k0], v[k0]
+    for k in range(k0, N - 1):
+        while seg + 1 < s.size and s[seg + 1] <= xk:
+            seg += 1
+        while first < drop_s.size and drop_s[first] <= xk and drop_v[first] > 0:
+            first += 1
+        a_k = acc
+        if has_env:  # every train's envelope (Envelope.accel), the least of them
+            a_env = 0.0
+            for t in range(n):
+                kv = min(int(vk / env_dv), nv)
+                kx = min(max(int((xk - t * spacing) / env_dx), 0), nx)
+                e = a_speed[kv] - r_hi[kx]
+                if t == 0 or e < a_env:
+                    a_env = e
+            a_k = a_env if a_env < acc else acc
+            if a_k <= 0.0 and vk <= 0.0 and xk < stop_at - 1e-6:
+                x[k] = xk
+                return k
+        up = vk + a_k * dt
+        cap = lim[seg] if lim[seg] < up else up
+        for d in range(first, drop_s.size):  # _braking_cap
+            room = drop_s[d] - xk
+            v_d = drop_v[d]
+            if room <= 0.0:
+                cap = v_d if v_d < cap else cap
+                continue
+            if v_d >= cap:
+                continue
+            c = -bdt + math.sqrt(bdt * bdt + v_d * v_d + 2.0 * dec * room)
+            if c < cap:
+                cap = c
+        vn = 0.0 if 0.0 > cap else cap
+        if a_k < acc and vn == vk + a_k * dt:
+            out[k] |= 1
+            lim_k[k, 0], lim_k[k, 1], lim_k[k, 2] = xk, vk, a_k
+        if vn < vk - bdt * (1.0 + 1e-6):
+            # Cannot brake harder than the reference rate: meet the target late.
+            vn = vk - bdt
+            out[k] |= 2
+        a[k] = (vn - vk) / dt
+        vk = vn
+        xk = xk + vn * dt
+        v[k + 1], x[k + 1] = vk, xk
+    return -1
 
 
 def _braking_cap(cap: float, xk: float, drop_s: list[float], drop_v: list[float], bdt: float, dec: float) -> float:

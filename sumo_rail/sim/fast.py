@@ -42,12 +42,14 @@ from sumo_rail.kernels import njit
 # Rows of the frame F (one value per train each).
 (X, V, FF, XP, W, R, VPREV, ACC, XREF, E, EDOT, EPS, EPSDOT, NU, UMIN, UMAX, U, URAW, NBX, NBV, NBA, VREF, AREF,
  UAPP, MASK, EMERG, SIGMA, S, Y, FPREV, DY, FOUT, INTEG, INTEGB, ZERO, LIM, _L1, _L2, _L3, _L4, EOA, SVL, MARGIN,
- STATUS) = range(44)
-NF = 44
+ STATUS, SLOTS, INW, BETA, XIG, F0, TH, _T1, _T2, THB, _TB1, _TB2, ATP0, _A1, _A2, _A3, _A4, _A5, _A6, _A7, _A8,
+ SPREV) = range(65)
+NF = 65
 # Integer state I.
 (I_LAW, I_MODE, I_FRAC, I_RL, I_FK, I_ADAPT, I_PTR, I_DELAY, I_COMP, I_NFIFO, I_HEAD, I_SUB, I_TCURVE, I_SHAPED,
- I_ATP, I_DIRTY, I_ACTIVE, I_ANY, I_EBSET, I_NSTATE) = range(20)
-NI = 20
+ I_ATP, I_DIRTY, I_ACTIVE, I_ANY, I_EBSET, I_NSTATE, I_OA, I_ODAV, I_OCOEF, I_OFC, I_OTC, I_NTC, I_OBS, I_NBS,
+ I_OTABS, I_L, I_ODROPS, I_NDCAP, I_ND) = range(33)
+NI = 33
 # Float parameters P.
 (P_LAM, P_K1, P_K2, P_BOUND, P_KP, P_KI, P_KD, P_IMAX, P_C1, P_RLC, P_BETA, P_RLF, P_DTC, P_TAU, P_LAG, P_HXI,
  P_DT, P_TMAX, P_POWER, P_WKN, P_BMAX, P_EBMAX, P_ATPC, P_CONF, P_PLANDT, P_LINE, P_RELEASE) = range(27)
@@ -139,6 +141,7 @@ class FastLoop:
         self.state_names = tuple(sim.controller.state())
         self.sblock = rec.state_block(self.state_names)
         I[I_NSTATE] = len(self.state_names)
+        self._pack()
         self.pending = False  # an observation is due at sim.j before the next control
         self._slot = 0  # the recorder's slot for the current control period
 
@@ -207,8 +210,9 @@ class FastLoop:
         I, P, n = self.I, self.P, self.sim.n
         I[I_ATP], I[I_DIRTY] = int(self.atp is not None), 1
         #: ceiling (5 rows), valid until, static gate, far_mb, stop authority; then the status seen last
-        self.atp_arrays, self.sprev = np.zeros((9, n)), np.zeros(n, dtype=np.int8)
-        self.drops = np.zeros((7, 0))  # drop position, its goal S(V_t + dV_ebi), its five floors
+        self.atp_arrays, self.sprev = np.zeros((9, n)), np.zeros(n)
+        # drop position, its goal S(V_t + dV_ebi), its five floors; room for one drop per edge
+        self.drops = np.zeros((7, len(self.sim.setup.line.edges)))
         if self.atp is None:
             self.margin, self.status = np.zeros((1, n)), np.zeros((1, n), dtype=np.int8)
             self.tabs, self.tabv = np.zeros((9, 2)), np.array([0.0, 1.0])
@@ -234,33 +238,71 @@ class FastLoop:
         arr[0:5] = a.ceiling
         arr[5], arr[6], arr[7] = a._valid_until, a._gate_static, a._far_mb
         arr[8] = a.stops + a.spec.stop_allowance
-        if self.drops.shape[1] != a._drop_at.size or a._drop_at.size:
-            self.drops = np.concatenate((a._drop_at[None], a._drop_goal[None], a._drop_floor[:, 0, :]))
+        nd = a._drop_at.size
+        if nd > self.drops.shape[1]:  # pragma: no cover - a line has at most one drop per edge
+            raise RuntimeError("more limit drops than the line has edges")
+        self.drops[0, :nd], self.drops[1, :nd], self.drops[2:, :nd] = a._drop_at, a._drop_goal, a._drop_floor[:, 0, :]
+        I[I_ND] = nd
         self.sprev[:] = a._status_prev
         I[I_DIRTY], I[I_ACTIVE], I[I_ANY] = 0, int(a._active), int(a._status_any)
 
     def _atp_hand_back(self) -> None:
         """ATP's status memory from the kernel (before ATP itself runs)."""
         a = self.atp
-        a._status_prev = self.sprev.copy()
+        a._status_prev = self.sprev.astype(np.int8)
         a._status_any = bool(self.I[I_ANY])
 
     # -- one control period -----------------------------------------------------------
     def limits_changed(self) -> None:
-        """The limits in force changed (a timed restriction): ATP's next check is its own."""
+        """The limits in force changed (a timed restriction): a new reference; ATP's next check is its own."""
         self.I[I_DIRTY] = 1
+        self._bind()
+
+    def _pack(self) -> None:
+        """Constants into one arena ``C`` and per-train arrays into rows of ``F``, so the kernel
+        takes a few arrays (each argument costs the call ~80 ns); the attributes become views."""
+        F, I, n = self.F, self.I, self.sim.n
+        rows = ((SLOTS, "slots"), (INW, "in_weight"), (BETA, "beta"), (XIG, "xi_gain"), (F0, "f0"), (SPREV, "sprev"))
+        for r, name in rows:
+            F[r] = getattr(self, name)
+            setattr(self, name, F[r])
+        F[TH:TH + 3], F[THB:THB + 3], F[ATP0:ATP0 + 9] = self.theta, self.theta_b, self.atp_arrays
+        self.atp_arrays = F[ATP0:ATP0 + 9]
+        c = self.sim.controller
+        if I[I_LAW] == FOASMC:  # the controller keeps working on the same memory
+            c._theta, c._theta_before = F[TH:TH + 3], F[THB:THB + 3]
+        self.theta, self.theta_b = F[TH:TH + 3], F[THB:THB + 3]
+        tc_x, tc_y, bs_x, bs_y = self.tables
+        parts = ((I_OA, self.A), (I_ODAV, self.davis0), (I_OCOEF, self.coef), (I_OFC, self.fcoef), (I_OTC, tc_x),
+                 (None, tc_y), (I_OBS, bs_x), (None, bs_y), (I_OTABS, self.tabs), (None, self.tabv),
+                 (I_ODROPS, self.drops))
+        sizes = [np.size(a) for _, a in parts]
+        offsets = np.concatenate(([0], np.cumsum(sizes)))
+        C = self.C = np.empty(int(offsets[-1]))
+        views = []
+        for (slot, a), o, size in zip(parts, offsets, sizes):
+            if slot is not None:
+                I[slot] = o
+            C[o:o + size] = np.ravel(a)
+            views.append(C[o:o + size].reshape(np.shape(a)))
+        (self.A, self.davis0, self.coef, self.fcoef, tc_x, tc_y, bs_x, bs_y, self.tabs, self.tabv,
+         self.drops) = views
+        self.tables = (tc_x, tc_y, bs_x, bs_y)
+        I[I_NTC], I[I_NBS], I[I_L], I[I_NDCAP] = tc_x.size, bs_x.size, self.tabv.size, self.drops.shape[1]
+        self._bind()
+
+    def _bind(self) -> None:
+        """The kernel's arguments after the step numbers (again whenever the reference is replanned)."""
+        plan = self.sim.reference.plan
+        self._args = (self.F, self.I, self.P, self.C, plan.x, plan.v, self.fstate, self.davis, self.dist, self.fifo,
+                      self.buf, self.margin, self.status, self.block, self.edges_rec, self.sim.edges, self.sblock)
+        self._frac = bool(self.I[I_FRAC])
 
     def _kernel(self, phase: int, j: int) -> int:
         sim = self.sim
-        plan = sim.reference.plan
-        if phase & CONTROL and self.I[I_FRAC] and self.I[I_FK] > 0:
+        if self._frac and phase & CONTROL and self.I[I_FK] > 0:
             np.matmul(self.fread, self.fstate, out=self.F[FOUT])  # the history read-out, as the operator does
-        row = j // sim.every
-        return period_kernel(phase, j, row, min(j + sim.every, sim.steps), sim.steps, self._slot,
-                             self.F, self.I, self.P, plan.x, plan.v, self.slots, self.A, self.in_weight, self.beta, self.xi_gain, self.davis0, self.theta, self.theta_b, self.coef, self.fstate, self.fcoef,
-                             self.f0, self.davis, self.dist, self.fifo, *self.tables, self.buf, self.atp_arrays,
-                             self.sprev, self.drops, self.tabs, self.tabv, self.margin, self.status, self.block,
-                             self.edges_rec, sim.edges, self.sblock)
+        return period_kernel(phase, j, j // sim.every, min(j + sim.every, sim.steps), self._slot, *self._args)
 
     def observe(self) -> None:
         """The pending observation at the current step (limits due now applied first)."""
@@ -554,7 +596,7 @@ def _atp_check(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status):
             st = int(v > F[LIM + 4, i]) + int(v > F[LIM + 3, i])
         F[STATUS, i] = st
         changed = changed or st != sprev[i]
-        worst = max(worst, sprev[i])
+        worst = max(worst, int(sprev[i]))
         anyst = anyst or st != 0
     if changed and worst >= 3:  # a warning or an intervention ends: an event closes
         return False
@@ -565,7 +607,7 @@ def _atp_check(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status):
                 status[row, i] = np.int8(F[STATUS, i])
     if changed and (near or over_p or I[I_ANY]):
         for i in range(n):
-            sprev[i] = np.int8(F[STATUS, i])
+            sprev[i] = F[STATUS, i]
         I[I_ANY] = int(anyst)
     return True
 
@@ -631,7 +673,31 @@ def _plant(j, F, I, P, davis, dist, fifo, tc_x, tc_y, bs_x, bs_y, control):
 
 
 @njit(cache=True)
-def period_kernel(phase, j, row, jn, steps, k, F, I, P, plan_x, plan_v, slots, A, in_weight, beta, xi_gain, davis0,
+def period_kernel(phase, j, row, jn, k, F, I, P, C, plan_x, plan_v, fstate, davis, dist, fifo, buf, margin, status,
+                  block, edges_rec, edges, sblock):
+    """One step of the compiled stepper (see :func:`_period`): the packed arguments unpacked into views."""
+    n = F.shape[1]
+    m = fstate.shape[0]
+    A = C[I[I_OA]:I[I_OA] + n * n].reshape((n, n))
+    davis0 = C[I[I_ODAV]:I[I_ODAV] + 3]
+    coef = C[I[I_OCOEF]:I[I_OCOEF] + 9].reshape((3, 3))
+    fcoef = C[I[I_OFC]:I[I_OFC] + 2 * m].reshape((m, 2))
+    o, nt = I[I_OTC], I[I_NTC]
+    tc_x, tc_y = C[o:o + nt], C[o + nt:o + 2 * nt]
+    o, nb = I[I_OBS], I[I_NBS]
+    bs_x, bs_y = C[o:o + nb], C[o + nb:o + 2 * nb]
+    o, L = I[I_OTABS], I[I_L]
+    tabs, tabv = C[o:o + 9 * L].reshape((9, L)), C[o + 9 * L:o + 10 * L]
+    o, cap = I[I_ODROPS], I[I_NDCAP]
+    drops = C[o:o + 7 * cap].reshape((7, cap))[:, :I[I_ND]]
+    return _period(phase, j, row, jn, 0, k, F, I, P, plan_x, plan_v, F[SLOTS], A, F[INW], F[BETA], F[XIG], davis0,
+                   F[TH:TH + 3], F[THB:THB + 3], coef, fstate, fcoef, F[F0], davis, dist, fifo, tc_x, tc_y, bs_x,
+                   bs_y, buf, F[ATP0:ATP0 + 9], F[SPREV], drops, tabs, tabv, margin, status, block, edges_rec, edges,
+                   sblock)
+
+
+@njit(cache=True)
+def _period(phase, j, row, jn, steps, k, F, I, P, plan_x, plan_v, slots, A, in_weight, beta, xi_gain, davis0,
                   theta, theta_b, coef, fstate, fcoef, f0, davis, dist, fifo, tc_x, tc_y, bs_x, bs_y, buf, atp,
                   sprev, drops, tabs, tabv, margin, status, block, edges_rec, edges, sblock):
     """One step of the compiled stepper: the phases in ``phase`` (OBSERVE, CONTROL, FINISH, PLANT) at step ``j``.

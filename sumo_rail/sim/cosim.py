@@ -234,12 +234,14 @@ class CoSimulation:
 
     def _step_compiled(self, j0: int, j1: int) -> bool:
         """:meth:`step` through the compiled stepper (the same work, one kernel per SUMO step)."""
-        fast = self._fast
-        self._advance_sumo(fast.control())
+        fast, session = self._fast, self.session
+        if session.advance(fast.control(), self.x, self.edges):
+            self.collisions.extend(session.collisions())
         for j in range(j0 + 1, j1):
             if self.events.due(j):
                 self._apply_limits(j)
-            self._advance_sumo(fast.plant_step(j))
+            if session.advance(fast.plant_step(j), self.x, self.edges):
+                self.collisions.extend(session.collisions())
         self.j = j1
         self._tick(j1 - j0)
         fast.pending = j1 < self.steps

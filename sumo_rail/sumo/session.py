@@ -200,6 +200,7 @@ class SumoSession:
         self._edge_index = dict(line.index)
         self._t0 = 0.0
         self._steps = 0  # steps since insertion
+        self._raw: tuple | None = None  # the calls advance() makes (bound on first use)
         self._subscribed = False
 
     # -- lifecycle -------------------------------------------------------
@@ -429,6 +430,49 @@ class SumoSession:
                 set_speed(vid, s)
         except self._errors as exc:
             raise self._lost(exc) from None
+
+    def advance(self, v: np.ndarray, out: np.ndarray, edges: np.ndarray) -> int:
+        """:meth:`set_speeds`, :meth:`step` and :meth:`positions` in one call; returns :meth:`colliding`.
+
+        Under libsumo it calls the extension's functions directly (the
+        ``libsumo.vehicle`` wrappers and the step listeners cost more than
+        the calls themselves); the values are the same.
+        """
+        calls = self._raw
+        if calls is None:
+            calls = self._raw = self._bind_raw()
+        if not calls:  # TraCI: one subscription read per step
+            self.set_speeds(v)
+            self.step()
+            self.positions(out, edges)
+            return self.colliding()
+        set_speed, sim_step, road, lane_pos, colliding = calls
+        index, offsets = self._edge_index, self.line.offsets
+        vid = "?"
+        try:
+            for vid, s in zip(self.ids, v.tolist()):
+                set_speed(vid, s)
+            sim_step(0.0)
+            self._steps += 1
+            for i, vid in enumerate(self.ids):
+                k = index[road(vid)]
+                edges[i] = k
+                out[i] = offsets[k] + lane_pos(vid)
+            return colliding()
+        except KeyError:
+            raise SumoError(f"train {vid} left the line at t={self._time_or_nan():.1f} s "
+                            "(ran past the end of the network or onto an edge that is not on the line)") from None
+        except self._errors as exc:
+            raise self._lost(exc) from None
+
+    def _bind_raw(self) -> tuple:
+        """The per-step SUMO calls :meth:`advance` makes, as directly callable as the backend allows."""
+        ls = self._ls
+        raw = getattr(ls, "_libsumo", None)
+        if self._subscribed or ls is not sys.modules.get("libsumo") or raw is None:
+            return ()
+        return (raw.vehicle_setSpeed, raw.simulation_step, raw.vehicle_getRoadID, raw.vehicle_getLanePosition,
+                raw.simulation_getCollidingVehiclesNumber)
 
     def step(self) -> None:
         """Advance SUMO by one step."""

@@ -43,13 +43,13 @@ from sumo_rail.kernels import njit
 (X, V, FF, XP, W, R, VPREV, ACC, XREF, E, EDOT, EPS, EPSDOT, NU, UMIN, UMAX, U, URAW, NBX, NBV, NBA, VREF, AREF,
  UAPP, MASK, EMERG, SIGMA, S, Y, FPREV, DY, FOUT, INTEG, INTEGB, ZERO, LIM, _L1, _L2, _L3, _L4, EOA, SVL, MARGIN,
  STATUS, SLOTS, INW, BETA, XIG, F0, TH, _T1, _T2, THB, _TB1, _TB2, ATP0, _A1, _A2, _A3, _A4, _A5, _A6, _A7, _A8,
- SPREV) = range(65)
-NF = 65
+ SPREV, AUTH, _U1, _U2, _U3, _U4, DROPL, _D1, _D2, _D3, _D4, VSUP, SBR, EBR, HELD) = range(79)
+NF = 79
 # Integer state I.
 (I_LAW, I_MODE, I_FRAC, I_RL, I_FK, I_ADAPT, I_PTR, I_DELAY, I_COMP, I_NFIFO, I_HEAD, I_SUB, I_TCURVE, I_SHAPED,
  I_ATP, I_DIRTY, I_ACTIVE, I_ANY, I_EBSET, I_NSTATE, I_OA, I_ODAV, I_OCOEF, I_OFC, I_OTC, I_NTC, I_OBS, I_NBS,
- I_OTABS, I_L, I_ODROPS, I_NDCAP, I_ND) = range(33)
-NI = 33
+ I_OTABS, I_L, I_ODROPS, I_NDCAP, I_ND, I_NEAR, I_RELEASE) = range(35)
+NI = 35
 # Float parameters P.
 (P_LAM, P_K1, P_K2, P_BOUND, P_KP, P_KI, P_KD, P_IMAX, P_C1, P_RLC, P_BETA, P_RLF, P_DTC, P_TAU, P_LAG, P_HXI,
  P_DT, P_TMAX, P_POWER, P_WKN, P_BMAX, P_EBMAX, P_ATPC, P_CONF, P_PLANDT, P_LINE, P_RELEASE) = range(27)
@@ -59,7 +59,9 @@ PID, SMC, FOASMC = 0, 1, 2
 # Kernel phases (bit flags).
 OBSERVE, CONTROL, FINISH, PLANT = 1, 2, 4, 8
 # Kernel outcomes.
-DONE, SUPERVISE, BAD_COMMAND = 0, 1, 2
+DONE, SUPERVISE, BAD_COMMAND, LOG = 0, 1, 2, 3
+#: ATP's constants (sumo_rail.protection.atp): standstill [m/s], restart speed [m/s], status codes
+STANDSTILL, RESTART_SPEED, WARNING, SERVICE, EMERGENCY = 0.01, 1.0, 3, 4, 5
 
 
 def unsupported(sim) -> str | None:
@@ -220,6 +222,7 @@ class FastLoop:
         a = self.atp
         P[P_ATPC], P[P_CONF] = a.model.length + a.conf + a.margin, a.conf
         P[P_LINE], P[P_RELEASE] = a.line.length, a.spec.release_speed
+        I[I_RELEASE] = int(a.spec.emergency_release == "standstill")
         self.margin, self.status = a.margin_sbi, a.status
         T, acc = a._curve
         eb = [a.eb._table(T, acc, x) for x in a._eb_shift]
@@ -232,6 +235,11 @@ class FastLoop:
     def _atp_refresh(self) -> None:
         """Copy what ATP's own last call left (ceiling, gates, drops, status) for the kernel's check."""
         a, arr, I = self.atp, self.atp_arrays, self.I
+        F = self.F
+        F[SBR], F[EBR], F[HELD], F[MASK] = a._sb, a._eb, a._held, a.overridden
+        F[EMERG] = 0.0 if a.emergency is None else a.emergency
+        I[I_EBSET], I[I_ACTIVE], I[I_ANY] = int(a.emergency is not None), int(a._active), int(a._status_any)
+        self.sprev[:] = a._status_prev
         if a._speeds is None or a._speeds is not self.sim.speeds:
             I[I_DIRTY] = 1
             return
@@ -243,14 +251,17 @@ class FastLoop:
             raise RuntimeError("more limit drops than the line has edges")
         self.drops[0, :nd], self.drops[1, :nd], self.drops[2:, :nd] = a._drop_at, a._drop_goal, a._drop_floor[:, 0, :]
         I[I_ND] = nd
-        self.sprev[:] = a._status_prev
-        I[I_DIRTY], I[I_ACTIVE], I[I_ANY] = 0, int(a._active), int(a._status_any)
+        I[I_DIRTY] = 0
 
     def _atp_hand_back(self) -> None:
         """ATP's status memory from the kernel (before ATP itself runs)."""
-        a = self.atp
+        a, F, I = self.atp, self.F, self.I
         a._status_prev = self.sprev.astype(np.int8)
-        a._status_any = bool(self.I[I_ANY])
+        a._status_any = bool(I[I_ANY])
+        a._sb, a._eb, a._held = F[SBR] != 0.0, F[EBR] != 0.0, F[HELD] != 0.0
+        a.overridden[:] = F[MASK] != 0.0
+        a.emergency = (F[EMERG] != 0.0) if I[I_EBSET] else None
+        a._active = bool(I[I_ACTIVE])
 
     # -- one control period -----------------------------------------------------------
     def limits_changed(self) -> None:
@@ -334,14 +345,18 @@ class FastLoop:
         if out == BAD_COMMAND:
             checked_command(F[URAW].copy(), sim.n, sim.choice.label, t)  # raises, naming train and value
         atp = self.atp
+        if out == LOG:  # the kernel supervised and finished the period; ATP records the event
+            parts = (F[AUTH:AUTH + 5], F[DROPL:DROPL + 5] if self.I[I_ND] else None) if self.I[I_NEAR] else (None, None)
+            atp._parts = (F[ATP0:ATP0 + 5].copy(), *(None if p is None else p.copy() for p in parts[::-1]))
+            x = F[X].copy()
+            atp._log(t, F[STATUS].astype(np.int8), x, F[VSUP].copy(), F[LIM:LIM + 5].copy(), x)
+            self.sprev[:] = atp._status_prev
+            self.I[I_ANY] = int(atp._status_any)
+            return
         atp._row = j // sim.every
         self._atp_hand_back()
         own = Measurement(F[X].copy(), F[V].copy(), F[ACC].copy())
-        u = atp.supervise(t, F[U].copy(), own, own.x)
-        F[U] = u
-        F[MASK] = atp.overridden
-        F[EMERG] = 0.0 if atp.emergency is None else atp.emergency
-        self.I[I_EBSET] = int(atp.emergency is not None)
+        F[U] = atp.supervise(t, F[U].copy(), own, own.x)
         self._atp_refresh()
         self._kernel(FINISH, j)
 
@@ -529,7 +544,8 @@ def _law(F, I, P, in_weight, xi_gain, davis0, theta, theta_b, coef, fstate, fcoe
 
 @njit(cache=True)
 def _authority(F, P, atp, drops, tabs, tabv):
-    """ATP's ``_limits_near``: the lowest of ceiling, end-of-authority and drop limits into ``F[LIM:LIM+5]``."""
+    """ATP's ``_limits_near``: end-of-authority limits into ``F[AUTH:+5]``, drop limits into ``F[DROPL:+5]``
+    (inf without drops) and the lowest of them and the ceiling into ``F[LIM:+5]``; ``F[EOA]``."""
     n = F.shape[1]
     conf, c = P[P_CONF], P[P_ATPC]
     for i in range(n):
@@ -541,75 +557,137 @@ def _authority(F, P, atp, drops, tabs, tabv):
         d_svl, d_eoa = svl - xf, eoa - xf
         release = _min(_interp(svl - eoa + 0.0, tabs[0], tabv), P[P_RELEASE])
         for r in range(5):
-            lim = _interp(d_svl + 0.0, tabs[r], tabv)
+            auth = _interp(d_svl + 0.0, tabs[r], tabv)
             if r > 0:
-                lim = _min(lim, _interp(d_eoa + 0.0, tabs[4 + r], tabv))
-            lim = kernels._max(lim, release)
-            lim = _min(atp[r, i], lim)  # the ceiling
+                auth = _min(auth, _interp(d_eoa + 0.0, tabs[4 + r], tabv))
+            auth = kernels._max(auth, release)
+            F[AUTH + r, i] = auth
+            lim = _min(atp[r, i], auth)  # the ceiling, then the end of authority
+            dl = np.inf
             for k in range(drops.shape[1]):
                 d = drops[0, k] - xf
                 if not d > 0.0:  # a drop under the front is the ceiling's business
                     d = np.inf
-                lim = _min(lim, kernels._max(_interp(d + drops[1, k], tabs[r], tabv), drops[2 + r, k]))
-            F[LIM + r, i] = lim
+                dl = _min(dl, kernels._max(_interp(d + drops[1, k], tabs[r], tabv), drops[2 + r, k]))
+            F[DROPL + r, i] = dl
+            F[LIM + r, i] = _min(lim, dl) if drops.shape[1] else lim
 
 
 @njit(cache=True)
-def _atp_check(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status):
-    """``ATP.supervise`` for a period in which it would not intervene nor open or close an event.
+def _intervene(F, I, over_p, beyond):
+    """ATP's ``_intervene`` (SUBSET-026 §3.13.10): trigger, hold and release; status, overrides, active."""
+    n = F.shape[1]
+    active = False
+    anyeb = False
+    for i in range(n):
+        v = F[V, i]
+        standing = v <= STANDSTILL
+        sb0, eb0, held0 = F[SBR, i] != 0.0, F[EBR, i] != 0.0, F[HELD, i] != 0.0
+        eb_trigger = (v > F[LIM, i]) and not (held0 and standing)
+        eb_trigger = eb_trigger or beyond[i]
+        release = standing if I[I_RELEASE] else not over_p[i]
+        eb = (eb0 or eb_trigger) and not (release and not beyond[i])
+        held = (sb0 or eb0) and standing and (F[LIM + 3, i] < RESTART_SPEED) and not eb
+        sb = ((sb0 or (v > F[LIM + 1, i])) and over_p[i] and not eb) or held
+        if sb:
+            F[STATUS, i] = SERVICE
+        if eb:
+            F[STATUS, i] = EMERGENCY
+        F[SBR, i] = 1.0 if sb else 0.0
+        F[EBR, i] = 1.0 if eb else 0.0
+        F[HELD, i] = 1.0 if held else 0.0
+        F[EMERG, i] = 1.0 if eb else 0.0
+        F[MASK, i] = 1.0 if (sb or eb) else 0.0
+        anyeb = anyeb or eb
+        active = active or sb or eb
+    I[I_EBSET] = int(anyeb)
+    I[I_ACTIVE] = int(active)
 
-    Returns False (nothing written) when ATP must run itself: its limits are to be brought up
-    to date, an intervention is on or due, or an event starts or ends.
+
+@njit(cache=True)
+def _atp_supervise(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, bs_x, bs_y):
+    """``ATP.supervise`` in the kernel; the command in ``F[U]`` is replaced where ATP intervenes.
+
+    Returns DONE; LOG when an event opens or closes (the caller then runs ATP's ``_log``, which
+    also updates the status memory); SUPERVISE (nothing written) when ATP must run itself:
+    its limits in force changed or the limit over some train changes (its ceiling is refreshed).
     """
     n = F.shape[1]
-    if I[I_DIRTY] or I[I_ACTIVE]:
-        return False
+    if I[I_DIRTY]:
+        return SUPERVISE
     conf, c = P[P_CONF], P[P_ATPC]
     near = False
     for i in range(n):
         xf = F[X, i] + conf if conf != 0.0 else F[X, i]
-        if xf >= atp[5, i]:  # the limit over the train changes: ATP refreshes its ceiling
-            return False
+        if xf >= atp[5, i]:
+            return SUPERVISE
         mb = np.inf if i == 0 else F[X, i - 1] - c  # moving block: rear of the train ahead, less the margins
         if xf >= _min(atp[6, i], mb - atp[7, i]):  # some target may lower a limit now
             near = True
+    near = near or I[I_ACTIVE] != 0
+    I[I_NEAR] = int(near)
+    beyond = np.zeros(n, dtype=np.bool_)
+    over_p = np.zeros(n, dtype=np.bool_)
     if near:
         _authority(F, P, atp, drops, tabs, tabv)
         for i in range(n):
-            if (F[X, i] - conf) > F[EOA, i]:  # past the end of authority: train trip
-                return False
+            beyond[i] = (F[X, i] - conf) > F[EOA, i]  # past the end of authority: train trip
     else:
         for r in range(5):
             F[LIM + r] = atp[r]
-    over_p = False
+    some_over = False
     for i in range(n):
         v = F[V, i]
-        if v > F[LIM + 2, i]:  # above the warning limit: ATP warns or intervenes
-            return False
+        F[VSUP, i] = v
         F[MARGIN, i] = F[LIM + 1, i] - v
-        over_p = over_p or v > F[LIM + 3, i]
-    changed, worst, anyst = False, 0, False
-    for i in range(n):
-        st = 0
-        if near or over_p:
-            v = F[V, i]
-            st = int(v > F[LIM + 4, i]) + int(v > F[LIM + 3, i])
-        F[STATUS, i] = st
-        changed = changed or st != sprev[i]
-        worst = max(worst, int(sprev[i]))
-        anyst = anyst or st != 0
-    if changed and worst >= 3:  # a warning or an intervention ends: an event closes
-        return False
+        over_p[i] = v > F[LIM + 3, i]
+        some_over = some_over or over_p[i]
     if row < margin.shape[0]:
         for i in range(n):
             margin[row, i] = F[MARGIN, i]
-            if near or over_p:
-                status[row, i] = np.int8(F[STATUS, i])
-    if changed and (near or over_p or I[I_ANY]):
+    worst = 0
+    for i in range(n):
+        worst = max(worst, int(sprev[i]))
+    if not near and not some_over:  # ceiling supervision only, nobody above the permitted speed
+        F[STATUS] = 0.0
+        if I[I_ANY]:
+            if worst >= WARNING:
+                return LOG
+            sprev[:] = 0.0
+            I[I_ANY] = 0
+        return DONE
+    intervene = I[I_ACTIVE] != 0
+    for i in range(n):
+        v = F[V, i]
+        over_w = v > F[LIM + 2, i]
+        F[STATUS, i] = int(v > F[LIM + 4, i]) + int(over_p[i]) + int(over_w)
+        intervene = intervene or over_w or beyond[i]
+    if intervene:
+        _intervene(F, I, over_p, beyond)
+    changed, top, anyst = False, 0, False
+    for i in range(n):
+        st = int(F[STATUS, i])
+        if row < status.shape[0]:
+            status[row, i] = np.int8(st)
+        changed = changed or st != int(sprev[i])
+        top = max(top, st)
+        anyst = anyst or st != 0
+    out = DONE
+    if changed:
+        if max(top, worst) >= WARNING:
+            out = LOG
+        else:
+            for i in range(n):
+                sprev[i] = F[STATUS, i]
+            I[I_ANY] = int(anyst)
+    if I[I_ACTIVE]:  # full service brake; the emergency brake is the plant's
         for i in range(n):
-            sprev[i] = F[STATUS, i]
-        I[I_ANY] = int(anyst)
-    return True
+            shape = _interp(F[V, i], bs_x, bs_y) if I[I_SHAPED] else 1.0
+            if F[SBR, i] != 0.0:
+                F[U, i] = -(P[P_BMAX] * shape)
+            if F[EBR, i] != 0.0:
+                F[U, i] = -(P[P_EBMAX] * shape)
+    return out
 
 
 @njit(cache=True)
@@ -702,19 +780,19 @@ def _period(phase, j, row, jn, steps, k, F, I, P, plan_x, plan_v, slots, A, in_w
                   sprev, drops, tabs, tabv, margin, status, block, edges_rec, edges, sblock):
     """One step of the compiled stepper: the phases in ``phase`` (OBSERVE, CONTROL, FINISH, PLANT) at step ``j``.
 
-    Returns DONE, SUPERVISE (ATP must supervise this period: FINISH is left to the caller) or BAD_COMMAND.
+    Returns DONE, LOG (ATP opens or closes an event: the caller logs it), SUPERVISE (ATP must
+    supervise this period itself: FINISH is left to the caller) or BAD_COMMAND.
     """
+    result = DONE
     if phase & OBSERVE:
         _observe(j, jn, F, I, P, plan_x, plan_v, slots, A, in_weight, beta, buf, tc_x, tc_y, bs_x, bs_y)
     if phase & CONTROL:
         if not _law(F, I, P, in_weight, xi_gain, davis0, theta, theta_b, coef, fstate, fcoef, f0):
             return BAD_COMMAND
-        F[MASK] = 0.0
         if I[I_ATP]:
-            if not _atp_check(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status):
+            result = _atp_supervise(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, bs_x, bs_y)
+            if result == SUPERVISE:
                 return SUPERVISE
-            F[EMERG] = 0.0
-            I[I_EBSET] = 0
     if phase & FINISH:
         _restore(F, I, theta, theta_b)
         _record(j, k, F, I, theta, dist, block, edges_rec, edges, sblock)
@@ -724,4 +802,5 @@ def _period(phase, j, row, jn, steps, k, F, I, P, plan_x, plan_v, slots, A, in_w
             block[8, k, i] = F[R, i]
     if phase & PLANT:
         _plant(j, F, I, P, davis, dist, fifo, tc_x, tc_y, bs_x, bs_y, False)
-    return DONE
+        return DONE
+    return result if phase & CONTROL else DONE

@@ -43,13 +43,18 @@ from sumo_rail.kernels import njit
 (X, V, FF, XP, W, R, VPREV, ACC, XREF, E, EDOT, EPS, EPSDOT, NU, UMIN, UMAX, U, URAW, NBX, NBV, NBA, VREF, AREF,
  UAPP, MASK, EMERG, SIGMA, S, Y, FPREV, DY, FOUT, INTEG, INTEGB, ZERO, LIM, _L1, _L2, _L3, _L4, EOA, SVL, MARGIN,
  STATUS, SLOTS, INW, BETA, XIG, F0, TH, _T1, _T2, THB, _TB1, _TB2, ATP0, _A1, _A2, _A3, _A4, _A5, _A6, _A7, _A8,
- SPREV, AUTH, _U1, _U2, _U3, _U4, DROPL, _D1, _D2, _D3, _D4, VSUP, SBR, EBR, HELD) = range(79)
-NF = 79
+ SPREV, AUTH, _U1, _U2, _U3, _U4, DROPL, _D1, _D2, _D3, _D4, VSUP, SBR, EBR, HELD, MRSP) = range(80)
+NF = 80
 # Integer state I.
 (I_LAW, I_MODE, I_FRAC, I_RL, I_FK, I_ADAPT, I_PTR, I_DELAY, I_COMP, I_NFIFO, I_HEAD, I_SUB, I_TCURVE, I_SHAPED,
  I_ATP, I_DIRTY, I_ACTIVE, I_ANY, I_EBSET, I_NSTATE, I_OA, I_ODAV, I_OCOEF, I_OFC, I_OTC, I_NTC, I_OBS, I_NBS,
- I_OTABS, I_L, I_ODROPS, I_NDCAP, I_ND, I_NEAR, I_RELEASE) = range(35)
-NI = 35
+ I_OTABS, I_L, I_ODROPS, I_NDCAP, I_ND, I_NEAR, I_RELEASE, I_NEV, I_NBUF) = range(37)
+NI = 37
+#: rows of the kernel's event buffer before it hands the events to ATP
+EVENT_ROWS = 4096
+#: event kinds and causes as ATP names them
+KINDS = ("warning", "service", "emergency")
+CAUSES = ("ceiling", "limit ahead", "end of authority", "trip")
 # Float parameters P.
 (P_LAM, P_K1, P_K2, P_BOUND, P_KP, P_KI, P_KD, P_IMAX, P_C1, P_RLC, P_BETA, P_RLF, P_DTC, P_TAU, P_LAG, P_HXI,
  P_DT, P_TMAX, P_POWER, P_WKN, P_BMAX, P_EBMAX, P_ATPC, P_CONF, P_PLANDT, P_LINE, P_RELEASE) = range(27)
@@ -59,7 +64,7 @@ PID, SMC, FOASMC = 0, 1, 2
 # Kernel phases (bit flags).
 OBSERVE, CONTROL, FINISH, PLANT = 1, 2, 4, 8
 # Kernel outcomes.
-DONE, SUPERVISE, BAD_COMMAND, LOG = 0, 1, 2, 3
+DONE, SUPERVISE, BAD_COMMAND = 0, 1, 2
 #: ATP's constants (sumo_rail.protection.atp): standstill [m/s], restart speed [m/s], status codes
 STANDSTILL, RESTART_SPEED, WARNING, SERVICE, EMERGENCY = 0.01, 1.0, 3, 4, 5
 
@@ -215,6 +220,7 @@ class FastLoop:
         self.atp_arrays, self.sprev = np.zeros((9, n)), np.zeros(n)
         # drop position, its goal S(V_t + dV_ebi), its five floors; room for one drop per edge
         self.drops = np.zeros((7, len(self.sim.setup.line.edges)))
+        self.evbuf, self.evopen = np.zeros((EVENT_ROWS, 11)), np.full((3, n), -1, dtype=np.int64)
         if self.atp is None:
             self.margin, self.status = np.zeros((1, n)), np.zeros((1, n), dtype=np.int8)
             self.tabs, self.tabv = np.zeros((9, 2)), np.array([0.0, 1.0])
@@ -240,6 +246,11 @@ class FastLoop:
         F[EMERG] = 0.0 if a.emergency is None else a.emergency
         I[I_EBSET], I[I_ACTIVE], I[I_ANY] = int(a.emergency is not None), int(a._active), int(a._status_any)
         self.sprev[:] = a._status_prev
+        for k, kind in enumerate(KINDS):
+            self.evopen[k] = a._open[kind]
+        I[I_NEV], I[I_NBUF] = len(a.events), 0
+        if getattr(a, "v_mrsp", None) is not None:
+            F[MRSP] = a.v_mrsp
         if a._speeds is None or a._speeds is not self.sim.speeds:
             I[I_DIRTY] = 1
             return
@@ -256,12 +267,31 @@ class FastLoop:
     def _atp_hand_back(self) -> None:
         """ATP's status memory from the kernel (before ATP itself runs)."""
         a, F, I = self.atp, self.F, self.I
+        self._flush_events()
         a._status_prev = self.sprev.astype(np.int8)
         a._status_any = bool(I[I_ANY])
         a._sb, a._eb, a._held = F[SBR] != 0.0, F[EBR] != 0.0, F[HELD] != 0.0
         a.overridden[:] = F[MASK] != 0.0
         a.emergency = (F[EMERG] != 0.0) if I[I_EBSET] else None
         a._active = bool(I[I_ACTIVE])
+
+    def _flush_events(self) -> None:
+        """The events the kernel logged, as ATP's event records (in the order ATP would have made them)."""
+        a, I = self.atp, self.I
+        used = int(I[I_NBUF])
+        for row in self.evbuf[:used].tolist():
+            if row[0] == 1.0:  # an event ends
+                a.events[int(row[1])]["t_end"] = row[2]
+                continue
+            kind, i, cause = int(row[1]), int(row[3]), int(row[4])
+            a.events.append({
+                "t": row[2], "train": i, "kind": KINDS[kind], "cause": CAUSES[cause], "speed": row[5],
+                "limit": np.nan if cause == 3 else row[6], "permitted": row[7], "limit_in_force": row[8],
+                "x": row[9], "authority": row[10], "t_end": np.nan,
+            })
+        I[I_NBUF] = 0
+        for k, kind in enumerate(KINDS):
+            a._open[kind][:] = self.evopen[k]
 
     # -- one control period -----------------------------------------------------------
     def limits_changed(self) -> None:
@@ -306,7 +336,8 @@ class FastLoop:
         """The kernel's arguments after the step numbers (again whenever the reference is replanned)."""
         plan = self.sim.reference.plan
         self._args = (self.F, self.I, self.P, self.C, plan.x, plan.v, self.fstate, self.davis, self.dist, self.fifo,
-                      self.buf, self.margin, self.status, self.block, self.edges_rec, self.sim.edges, self.sblock)
+                      self.buf, self.margin, self.status, self.block, self.edges_rec, self.sim.edges, self.sblock,
+                      self.evbuf, self.evopen)
         self._frac = bool(self.I[I_FRAC])
 
     def _kernel(self, phase: int, j: int) -> int:
@@ -345,14 +376,6 @@ class FastLoop:
         if out == BAD_COMMAND:
             checked_command(F[URAW].copy(), sim.n, sim.choice.label, t)  # raises, naming train and value
         atp = self.atp
-        if out == LOG:  # the kernel supervised and finished the period; ATP records the event
-            parts = (F[AUTH:AUTH + 5], F[DROPL:DROPL + 5] if self.I[I_ND] else None) if self.I[I_NEAR] else (None, None)
-            atp._parts = (F[ATP0:ATP0 + 5].copy(), *(None if p is None else p.copy() for p in parts[::-1]))
-            x = F[X].copy()
-            atp._log(t, F[STATUS].astype(np.int8), x, F[VSUP].copy(), F[LIM:LIM + 5].copy(), x)
-            self.sprev[:] = atp._status_prev
-            self.I[I_ANY] = int(atp._status_any)
-            return
         atp._row = j // sim.every
         self._atp_hand_back()
         own = Measurement(F[X].copy(), F[V].copy(), F[ACC].copy())
@@ -605,15 +628,56 @@ def _intervene(F, I, over_p, beyond):
 
 
 @njit(cache=True)
-def _atp_supervise(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, bs_x, bs_y):
-    """``ATP.supervise`` in the kernel; the command in ``F[U]`` is replaced where ATP intervenes.
+def _log_events(t, F, I, P, atp, sprev, evbuf, evopen):
+    """ATP's ``_log``: close and open warning, service and emergency events where the status changed.
 
-    Returns DONE; LOG when an event opens or closes (the caller then runs ATP's ``_log``, which
-    also updates the status memory); SUPERVISE (nothing written) when ATP must run itself:
-    its limits in force changed or the limit over some train changes (its ceiling is refreshed).
+    Buffer rows: ``(1, event, t_end)`` closes an event; ``(0, kind, t, train, cause, speed, limit,
+    permitted, limit in force, x, authority)`` opens one (event numbers count from ATP's first).
     """
     n = F.shape[1]
-    if I[I_DIRTY]:
+    conf, c = P[P_CONF], P[P_ATPC]
+    near = I[I_NEAR] != 0
+    for kind in range(3):
+        code = WARNING + kind
+        lrow = 2 - kind  # the limit each kind is about: warning, service (SBI), emergency (EBI)
+        for i in range(n):
+            if sprev[i] == code and F[STATUS, i] != code:
+                r = I[I_NBUF]
+                evbuf[r, 0], evbuf[r, 1], evbuf[r, 2] = 1.0, evopen[kind, i], t
+                I[I_NBUF] = r + 1
+                evopen[kind, i] = -1
+        for i in range(n):
+            if F[STATUS, i] == code and sprev[i] != code:
+                evopen[kind, i] = I[I_NEV]
+                I[I_NEV] += 1
+                mb = np.inf if i == 0 else F[X, i - 1] - c
+                eoa = _min(atp[8, i], mb)
+                trip = code == EMERGENCY and F[X, i] - conf > eoa
+                cause = 3
+                if not trip:  # the lowest of the ceiling, the drops ahead and the end of authority
+                    cause, low = 0, atp[lrow, i]
+                    if near and I[I_ND] and F[DROPL + lrow, i] < low:
+                        cause, low = 1, F[DROPL + lrow, i]
+                    if near and F[AUTH + lrow, i] < low:
+                        cause = 2
+                r = I[I_NBUF]
+                row = evbuf[r]
+                row[0], row[1], row[2], row[3], row[4] = 0.0, kind, t, i, cause
+                row[5], row[6], row[7] = F[VSUP, i], F[LIM + lrow, i], F[LIM + 3, i]
+                row[8], row[9], row[10] = F[MRSP, i], F[X, i], eoa
+                I[I_NBUF] = r + 1
+
+
+@njit(cache=True)
+def _atp_supervise(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, bs_x, bs_y, evbuf, evopen):
+    """``ATP.supervise`` in the kernel; the command in ``F[U]`` is replaced where ATP intervenes.
+
+    Returns DONE, or SUPERVISE (nothing written) when ATP must run itself: its limits in force
+    changed, the limit over some train changes (its ceiling is refreshed), or the event buffer
+    is nearly full (ATP's own run takes the events over first).
+    """
+    n = F.shape[1]
+    if I[I_DIRTY] or I[I_NBUF] + 6 * n > evbuf.shape[0]:
         return SUPERVISE
     conf, c = P[P_CONF], P[P_ATPC]
     near = False
@@ -652,7 +716,7 @@ def _atp_supervise(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, 
         F[STATUS] = 0.0
         if I[I_ANY]:
             if worst >= WARNING:
-                return LOG
+                _log_events(row * P[P_DTC], F, I, P, atp, sprev, evbuf, evopen)
             sprev[:] = 0.0
             I[I_ANY] = 0
         return DONE
@@ -672,14 +736,12 @@ def _atp_supervise(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, 
         changed = changed or st != int(sprev[i])
         top = max(top, st)
         anyst = anyst or st != 0
-    out = DONE
     if changed:
-        if max(top, worst) >= WARNING:
-            out = LOG
-        else:
-            for i in range(n):
-                sprev[i] = F[STATUS, i]
-            I[I_ANY] = int(anyst)
+        if max(top, worst) >= WARNING:  # events open or close (ATP's _log)
+            _log_events(row * P[P_DTC], F, I, P, atp, sprev, evbuf, evopen)
+        for i in range(n):
+            sprev[i] = F[STATUS, i]
+        I[I_ANY] = int(anyst)
     if I[I_ACTIVE]:  # full service brake; the emergency brake is the plant's
         for i in range(n):
             shape = _interp(F[V, i], bs_x, bs_y) if I[I_SHAPED] else 1.0
@@ -687,7 +749,7 @@ def _atp_supervise(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, 
                 F[U, i] = -(P[P_BMAX] * shape)
             if F[EBR, i] != 0.0:
                 F[U, i] = -(P[P_EBMAX] * shape)
-    return out
+    return DONE
 
 
 @njit(cache=True)
@@ -752,7 +814,7 @@ def _plant(j, F, I, P, davis, dist, fifo, tc_x, tc_y, bs_x, bs_y, control):
 
 @njit(cache=True)
 def period_kernel(phase, j, row, jn, k, F, I, P, C, plan_x, plan_v, fstate, davis, dist, fifo, buf, margin, status,
-                  block, edges_rec, edges, sblock):
+                  block, edges_rec, edges, sblock, evbuf, evopen):
     """One step of the compiled stepper (see :func:`_period`): the packed arguments unpacked into views."""
     n = F.shape[1]
     m = fstate.shape[0]
@@ -771,17 +833,17 @@ def period_kernel(phase, j, row, jn, k, F, I, P, C, plan_x, plan_v, fstate, davi
     return _period(phase, j, row, jn, 0, k, F, I, P, plan_x, plan_v, F[SLOTS], A, F[INW], F[BETA], F[XIG], davis0,
                    F[TH:TH + 3], F[THB:THB + 3], coef, fstate, fcoef, F[F0], davis, dist, fifo, tc_x, tc_y, bs_x,
                    bs_y, buf, F[ATP0:ATP0 + 9], F[SPREV], drops, tabs, tabv, margin, status, block, edges_rec, edges,
-                   sblock)
+                   sblock, evbuf, evopen)
 
 
 @njit(cache=True)
 def _period(phase, j, row, jn, steps, k, F, I, P, plan_x, plan_v, slots, A, in_weight, beta, xi_gain, davis0,
                   theta, theta_b, coef, fstate, fcoef, f0, davis, dist, fifo, tc_x, tc_y, bs_x, bs_y, buf, atp,
-                  sprev, drops, tabs, tabv, margin, status, block, edges_rec, edges, sblock):
+                  sprev, drops, tabs, tabv, margin, status, block, edges_rec, edges, sblock, evbuf, evopen):
     """One step of the compiled stepper: the phases in ``phase`` (OBSERVE, CONTROL, FINISH, PLANT) at step ``j``.
 
-    Returns DONE, LOG (ATP opens or closes an event: the caller logs it), SUPERVISE (ATP must
-    supervise this period itself: FINISH is left to the caller) or BAD_COMMAND.
+    Returns DONE, SUPERVISE (ATP must supervise this period itself: FINISH is left to the
+    caller) or BAD_COMMAND.
     """
     result = DONE
     if phase & OBSERVE:
@@ -790,7 +852,8 @@ def _period(phase, j, row, jn, steps, k, F, I, P, plan_x, plan_v, slots, A, in_w
         if not _law(F, I, P, in_weight, xi_gain, davis0, theta, theta_b, coef, fstate, fcoef, f0):
             return BAD_COMMAND
         if I[I_ATP]:
-            result = _atp_supervise(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, bs_x, bs_y)
+            result = _atp_supervise(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, bs_x, bs_y,
+                                    evbuf, evopen)
             if result == SUPERVISE:
                 return SUPERVISE
     if phase & FINISH:

@@ -446,20 +446,20 @@ class SumoSession:
             self.step()
             self.positions(out, edges)
             return self.colliding()
-        set_speed, sim_step, road, lane_pos, colliding = calls
-        index, offsets = self._edge_index, self.line.offsets
+        set_speed, sim_step, road, lane_pos, colliding, offsets, ids = calls
+        index = self._edge_index
         vid = "?"
         try:
-            for vid, s in zip(self.ids, v.tolist()):
+            for vid, s in zip(ids, v.tolist()):
                 set_speed(vid, s)
             sim_step(0.0)
             self._steps += 1
-            for i, vid in enumerate(self.ids):
-                k = index[road(vid)]
-                edges[i] = k
-                out[i] = offsets[k] + lane_pos(vid)
+            ks = [index[road(vid)] for vid in ids]
+            out[:] = [offsets[k] + lane_pos(vid) for k, vid in zip(ks, ids)]
+            edges[:] = ks
             return colliding()
         except KeyError:
+            vid = next((i for i in ids if road(i) not in index), vid)
             raise SumoError(f"train {vid} left the line at t={self._time_or_nan():.1f} s "
                             "(ran past the end of the network or onto an edge that is not on the line)") from None
         except self._errors as exc:
@@ -472,7 +472,7 @@ class SumoSession:
         if self._subscribed or ls is not sys.modules.get("libsumo") or raw is None:
             return ()
         return (raw.vehicle_setSpeed, raw.simulation_step, raw.vehicle_getRoadID, raw.vehicle_getLanePosition,
-                raw.simulation_getCollidingVehiclesNumber)
+                raw.simulation_getCollidingVehiclesNumber, self.line.offsets.tolist(), list(self.ids))
 
     def step(self) -> None:
         """Advance SUMO by one step."""

@@ -99,6 +99,9 @@ def _tune_parser(sub) -> None:
                                                     "a killed or finished study resumes from it")
     t.add_argument("--study-name", default=None, help="study name in --storage (default: <scenario name>-<controller>)")
     t.add_argument("--scale", type=float, default=1.0, help="disturbance scale to tune at (default 1: reference amplitude)")
+    t.add_argument("--jerk-budget", type=float, default=None, metavar="M_S3",
+                   help="[m/s³] comfort budget: a trial whose worst-train RMS jerk exceeds it scores 1000 + J "
+                        "(default 0.03; 0 or 'none' for no budget)")
     t.add_argument("--duration", type=float)
     t.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
     t.add_argument("--out", type=Path, required=True, help="preset YAML to write (the best gains)")
@@ -413,6 +416,19 @@ def _tune_checks(args) -> None:
         raise ScenarioError("--scale must be a non-negative number")
     if args.workers is not None and args.workers < 1:
         raise ScenarioError("--workers must be at least 1")
+    if args.jerk_budget is not None and not (math.isfinite(args.jerk_budget) and args.jerk_budget >= 0):
+        raise ScenarioError("--jerk-budget must be a non-negative number of m/s³ (0: no budget)")
+
+
+def _objective(args):
+    """The tuning objective with the comfort budget of ``--jerk-budget`` (0: none)."""
+    from dataclasses import replace
+
+    from sumo_rail.studies import tuning
+
+    if args.jerk_budget is None:
+        return tuning.DEFAULT_OBJECTIVE
+    return replace(tuning.DEFAULT_OBJECTIVE, jerk_budget=args.jerk_budget or None)
 
 
 def _storage_url(text: str | None) -> str | None:
@@ -448,7 +464,8 @@ def cmd_tune(args) -> int:
     storage = _storage_url(args.storage)
     with _run_progress(args.budget * len(train), f"tune {base.label}", args.quiet) as bar:
         tuned = tuning.tune(s, base, budget=args.budget, seed=args.seed, train_seeds=train, storage=storage,
-                            study_name=args.study_name, workers=args.workers, on_done=bar.update)
+                            study_name=args.study_name, workers=args.workers, on_done=bar.update,
+                            objective=_objective(args))
     if not tuned.feasible:
         raise SumoError(f"no trial of the {len(tuned.trials)} gave a finite objective (failed runs, or no cruise "
                         "phase within the duration); nothing written")
@@ -458,7 +475,8 @@ def cmd_tune(args) -> int:
     held = ""
     if test:
         with _run_progress(len(test), "held-out seeds", args.quiet) as bar:
-            per_seed = tuning.evaluate(s, best, test, workers=args.workers, on_done=bar.update)
+            per_seed = tuning.evaluate(s, best, test, workers=args.workers, on_done=bar.update,
+                                       objective=_objective(args))
         table = tuning.interval_table(per_seed)
         atomic_write_text(out.with_suffix(".heldout.csv"), per_seed.to_csv(index=False, float_format="%.6g"))
         print(f"held-out seeds {test[0]}–{test[-1]} ({len(test)}): mean and 95 % interval")

@@ -214,3 +214,24 @@ def test_per_unit_adaptation():
     assert p["mu"] == pytest.approx((2.0, 0.02, 2e-4))
     # same leakage rate μ_j ζ_j = 1/t_leak for every coefficient
     assert [m * z for m, z in zip(p["mu"], p["zeta"])] == pytest.approx([0.01] * 3)
+
+
+def test_tune_jerk_budget_flag_sets_the_comfort_budget(short_paper, tmp_path, monkeypatch, capsys):
+    from sumo_rail import cli
+
+    calls = []
+    monkeypatch.setattr(tuning, "run_many", _fake_run_many(calls))  # every run has 0.01 m/s³ RMS jerk
+    base = ["tune", str(short_paper), "--controller", "pid", "--budget", "4", "--quiet"]
+    assert cli.main([*base, "--out", str(tmp_path / "a.yaml")]) == 0  # default budget 0.03: met
+    assert (pd.read_csv(tmp_path / "a.trials.csv").score < 1000).all()
+    assert cli.main([*base, "--out", str(tmp_path / "b.yaml"), "--jerk-budget", "0.005"]) == 0
+    assert (pd.read_csv(tmp_path / "b.trials.csv").score >= 1000).all()  # every trial over the budget
+    assert cli.main([*base, "--out", str(tmp_path / "c.yaml"), "--jerk-budget", "0"]) == 0  # 0: no budget
+    assert (pd.read_csv(tmp_path / "c.trials.csv").score < 1000).all()
+    db = tmp_path / "s.db"
+    assert cli.main([*base, "--out", str(tmp_path / "d.yaml"), "--storage", str(db), "--jerk-budget", "0.1"]) == 0
+    capsys.readouterr()
+    # the stored study was run with another budget: refused, not mixed
+    assert cli.main([*base, "--out", str(tmp_path / "d.yaml"), "--storage", str(db), "--budget", "6"]) == 2
+    assert "jerk_budget" in capsys.readouterr().err
+    assert cli.main([*base, "--out", str(tmp_path / "e.yaml"), "--jerk-budget", "-1"]) == 2

@@ -149,8 +149,13 @@ def _distributions(space: dict[str, tuple[float, float, bool]]) -> dict:
     return {k: FloatDistribution(lo, hi, log=log) for k, (lo, hi, log) in space.items()}
 
 
-def open_study(name: str, storage: str | None, seed: int, attrs: dict[str, Any]) -> "optuna.Study":
-    """Create or resume a study; refuse to resume one set up differently (controller, seeds, scale)."""
+def open_study(name: str, storage: str | None, seed: int, attrs: dict[str, Any],
+               implicit: dict[str, Any] | None = None) -> "optuna.Study":
+    """Create or resume a study; refuse to resume one set up differently (controller, seeds, scale).
+
+    ``implicit``: settings a study records only when they differ from their default (a stored
+    study that recorded one must match it; one that did not ran with the default).
+    """
     import optuna
 
     from sumo_rail.errors import ScenarioError
@@ -164,7 +169,7 @@ def open_study(name: str, storage: str | None, seed: int, attrs: dict[str, Any])
     except Exception as exc:  # noqa: BLE001 - storage errors come from SQLAlchemy, many kinds
         raise ScenarioError(f"--storage {storage}: cannot open the study ({' '.join(str(exc).split())[:200]})") from None
     old = study.user_attrs
-    for k, v in attrs.items():
+    for k, v in {**(implicit or {}), **attrs}.items():
         if k in old and old[k] != v:
             raise ScenarioError(f"study {name!r} in {storage} was run with {k} = {old[k]!r}, not {v!r}; "
                                 "use another --study-name")
@@ -201,9 +206,12 @@ def tune(s: Scenario, base: ControllerChoice, *, budget: int = 32, seed: int = 0
     name = study_name or f"{s.name}-{base.label}"
     attrs = {"controller": base.label, "train_seeds": seeds, "scale": s.disturbance.scale,
              "duration": s.duration, "space": {k: list(v) for k, v in space.items()}}
+    implicit = {}
     if objective != DEFAULT_OBJECTIVE:  # studies made before the objective was a parameter keep resuming
         attrs["objective"] = objective.attrs()
-    study = open_study(name, storage, seed, attrs)
+    else:  # ... and one made with another objective is not resumed with the default
+        implicit["objective"] = objective.attrs()
+    study = open_study(name, storage, seed, attrs, implicit)
     dists = _distributions(space)
     while (done := len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))) < budget:
         batch = [study.ask(dists) for _ in range(min(TUNE_BATCH, budget - done))]

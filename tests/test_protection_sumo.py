@@ -156,6 +156,8 @@ def test_without_protection_the_same_controllers_break_both_bounds(tmp_path, tes
     r = run(_scenario(tmp_path, test_line, 400, "off"), _adversary(test_line, "BrakeTwo"))
     assert r.collisions and r.metrics()["min_spacing_margin"].min() < 0
     assert any("collision" in line for line in r.safety_issues())
+    # SUMO's own warnings reach the result (Python users get them without the CLI)
+    assert any("collision" in w.lower() for w in r.sumo_warnings), r.sumo_warnings
 
 
 def test_full_traction_on_the_paper_line(test_line):

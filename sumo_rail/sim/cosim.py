@@ -93,6 +93,8 @@ class CoSimulation:
         self._fast = None
         self.compiled_reason: str | None = None
         self._observation: Observation | None = None
+        #: SUMO's warnings that matter (teleport, emergency braking, collision) once closed
+        self.sumo_warnings: list[str] = []
         self._configure(scenario)
         self.session: SumoSession | None = None
 
@@ -188,9 +190,10 @@ class CoSimulation:
         self._zeros = np.zeros(n)
 
     def close(self) -> None:
-        """End SUMO (safe to call more than once)."""
+        """End SUMO (safe to call more than once); its warnings stay in :attr:`sumo_warnings`."""
         if self.session is not None:
             self.session.close()
+            self.sumo_warnings = self.session.warnings()
             self.session = None
 
     def __enter__(self) -> "CoSimulation":
@@ -421,4 +424,6 @@ def run(s: Scenario | str | Path, controller: str | ControllerChoice | None = No
         sim.reset()
         while sim.step():
             pass
-        return sim.result()
+        result = sim.result()
+    result.sumo_warnings = sim.sumo_warnings
+    return result

@@ -13,7 +13,7 @@ import pytest
 from sumo_rail.config.scenario import load_scenario
 from sumo_rail.sim.cosim import CoSimulation
 
-from conftest import write_scenario
+from conftest import build_atp_line, write_scenario
 
 
 def _both(s, controller: str):
@@ -45,17 +45,7 @@ def _assert_identical(a, b) -> None:
 @pytest.fixture(scope="module")
 def atp_line(tmp_path_factory):
     """45 km: 70 m/s, 40 m/s over km 20-24, 70 m/s."""
-    from sumo_rail.network.build import build_network
-
-    folder = tmp_path_factory.mktemp("fast_line")
-    (folder / "l.nod.xml").write_text(
-        '<nodes><node id="a" x="0" y="0"/><node id="b" x="20000" y="0"/>'
-        '<node id="c" x="24000" y="0"/><node id="d" x="45000" y="0"/></nodes>')
-    (folder / "l.edg.xml").write_text(
-        '<edges><edge id="ab" from="a" to="b" speed="70" allow="rail_fast"/>'
-        '<edge id="bc" from="b" to="c" speed="40" allow="rail_fast"/>'
-        '<edge id="cd" from="c" to="d" speed="70" allow="rail_fast"/></edges>')
-    return build_network(folder)
+    return build_atp_line(tmp_path_factory.mktemp("fast_line"))
 
 
 @pytest.mark.parametrize("controller", ["pid", "smc", "fo-asmc"])

@@ -22,7 +22,7 @@ from sumo_rail.controllers.presets import ControllerChoice
 from sumo_rail.errors import SumoError
 from sumo_rail.sim.cosim import run
 
-from conftest import PAPER, write_scenario
+from conftest import PAPER, build_atp_line, write_scenario
 
 KMH = 1 / 3.6
 CONTROLLERS = '''
@@ -57,17 +57,8 @@ class BrakeTwo(Controller):
 @pytest.fixture(scope="module")
 def test_line(tmp_path_factory):
     """45 km: 70 m/s, a 40 m/s stretch over km 20-24, 70 m/s; the adversarial controllers beside it."""
-    from sumo_rail.network.build import build_network
-
     folder = tmp_path_factory.mktemp("atp_line")
-    (folder / "atp.nod.xml").write_text(
-        '<nodes><node id="a" x="0" y="0"/><node id="b" x="20000" y="0"/>'
-        '<node id="c" x="24000" y="0"/><node id="d" x="45000" y="0"/></nodes>')
-    (folder / "atp.edg.xml").write_text(
-        '<edges><edge id="ab" from="a" to="b" speed="70" allow="rail_fast"/>'
-        '<edge id="bc" from="b" to="c" speed="40" allow="rail_fast"/>'
-        '<edge id="cd" from="c" to="d" speed="70" allow="rail_fast"/></edges>')
-    net = build_network(folder)
+    net = build_atp_line(folder)
     (folder / "adversaries.py").write_text(CONTROLLERS)
     return net
 

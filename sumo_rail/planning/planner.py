@@ -209,17 +209,7 @@ def _plan_loop(k0, N, x, v, a, s, lim, drop_s, drop_v, dt, acc, dec, n, spacing,
                 return k
         up = vk + a_k * dt
         cap = lim[seg] if lim[seg] < up else up
-        for d in range(first, drop_s.size):  # _braking_cap
-            room = drop_s[d] - xk
-            v_d = drop_v[d]
-            if room <= 0.0:
-                cap = v_d if v_d < cap else cap
-                continue
-            if v_d >= cap:
-                continue
-            c = -bdt + math.sqrt(bdt * bdt + v_d * v_d + 2.0 * dec * room)
-            if c < cap:
-                cap = c
+        cap = _braking_cap(cap, xk, drop_s, drop_v, first, bdt, dec)
         vn = 0.0 if 0.0 > cap else cap
         if a_k < acc and vn == vk + a_k * dt:
             out[k] |= 1
@@ -235,13 +225,15 @@ def _plan_loop(k0, N, x, v, a, s, lim, drop_s, drop_v, dt, acc, dec, n, spacing,
     return -1
 
 
-def _braking_cap(cap: float, xk: float, drop_s: list[float], drop_v: list[float], bdt: float, dec: float) -> float:
-    """``cap`` lowered by the braking curve to every drop ahead, solved for the semi-implicit
-    update: ``v² + 2·b·dt·v ≤ v_d² + 2·b·(s_d − x)``."""
-    for s_d, v_d in zip(drop_s, drop_v):
-        room = s_d - xk
+@njit(cache=True, inline="always")
+def _braking_cap(cap, xk, drop_s, drop_v, first, bdt, dec):
+    """``cap`` lowered by the braking curve to every drop ahead (from index ``first``), solved for the
+    semi-implicit update: ``v² + 2·b·dt·v ≤ v_d² + 2·b·(s_d − x)``."""
+    for d in range(first, drop_s.size):
+        room = drop_s[d] - xk
+        v_d = drop_v[d]
         if room <= 0.0:
-            cap = min(cap, v_d)
+            cap = v_d if v_d < cap else cap
             continue
         if v_d >= cap:
             continue

@@ -97,6 +97,7 @@ class ATP:
         self._sb_shift = (0.0, tw, td, td + ti)
         self._ends = np.append(line.offsets[1:], np.inf)  # where each edge ends (the last: never)
         self.overridden = np.zeros(n, dtype=bool)
+        self._recorder = None  # where status and margin are recorded (see record_into)
         self.reset()
 
     def _build_curves(self, disturbance: float) -> None:
@@ -130,8 +131,12 @@ class ATP:
         self._status_prev = np.zeros(n, dtype=np.int8)
         self._status_any = False
         self._open = {k: np.full(n, -1) for k in ("warning", "service", "emergency")}
-        self.status = np.zeros((self.rows, n), dtype=np.int8)
-        self.margin_sbi = np.full((self.rows, n), np.nan)
+        recorder = self._recorder
+        if recorder is None:
+            self.status = np.zeros((self.rows, n), dtype=np.int8)
+            self.margin_sbi = np.full((self.rows, n), np.nan)
+        else:
+            self.record_into(recorder)
         self.events: list[dict] = []
         self._row = 0
         self._speeds: np.ndarray | None = None
@@ -316,7 +321,8 @@ class ATP:
         near = self._update(xf, reported)
         row = self._row
         self._row += 1
-        margin = self.margin_sbi[row] if row < self.rows else np.empty(self.n)
+        k = (row if self._recorder is None else self._recorder.slot(row)) if row < self.rows else -1
+        margin = self.margin_sbi[k] if k >= 0 else np.empty(self.n)
         if near or self._active:
             lim, eoa = self._limits_near(xf, reported, v)
             beyond = (x - self.conf) > eoa  # the minimum safe front passed the end of authority: trip
@@ -334,8 +340,8 @@ class ATP:
         status = ((v > lim[4]).astype(np.int8) + over_p + over_w).astype(np.int8)
         if self._active or over_w.any() or (beyond is not None and beyond.any()):
             status = self._intervene(v, lim, beyond, over_p, status)
-        if row < self.rows:
-            self.status[row] = status
+        if k >= 0:
+            self.status[k] = status
         if (status != self._status_prev).any():
             self._log(t, status, x, v, lim, reported)
         if not self._active:
@@ -393,6 +399,12 @@ class ATP:
     def _cause(self, row: int, i: int) -> str:
         vals = [np.inf if p is None else p[row, i] for p in self._parts]
         return _CAUSES[int(np.argmin(vals))]
+
+    def record_into(self, recorder) -> None:
+        """Record status and margin in ``recorder``'s columns, at its slots (a long run streams them to disk)."""
+        self._recorder = recorder
+        self.status = recorder.supervision_column("status")
+        self.margin_sbi = recorder.supervision_column("margin_sbi")
 
     def outputs(self) -> dict:
         """What the run records of the supervision (see :class:`sumo_rail.results.result.Result`)."""

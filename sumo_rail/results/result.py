@@ -7,7 +7,7 @@ loop, vectorised over the whole run, so it costs the per-step path nothing.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Iterator
 
 import numpy as np
 
@@ -75,32 +75,67 @@ class Result:
     #: timetabled service: booked stops and the run's stop events (None for a platoon)
     service: "ServiceRecord | None" = None
 
+    #: a streamed run's records on disk (None when every row is in memory; see :mod:`sumo_rail.results.streamed`)
+    records: Any = None
+
     @classmethod
-    def build(cls, *, scenario, controller, controller_params, line: "Line", model, reference, rec, edges,
-              states, schedule, control_every, collisions, wall_time, ids, supervision=None,
+    def build(cls, *, scenario, controller, controller_params, line: "Line", model, reference, rec, edges=None,
+              states=None, schedule, control_every, collisions, wall_time, ids, supervision=None,
               service=None) -> "Result":
-        rows = rec["x"].shape[0]
+        """The result of a run from its recorder's output.
+
+        ``rec`` is the column dict of an in-memory run (with ``edges`` and
+        ``states``), or the :class:`~sumo_rail.sim.stream.ChunkStore` of a
+        streamed one: then ``series``, ``states`` and the protection columns
+        are lazy mappings that load a column from disk on access.
+        """
+        from sumo_rail.results.streamed import Derivation, Records, streamed_parts
+
+        supervision = supervision or {"mode": "off"}
+        streamed = not isinstance(rec, dict)
+        rows = rec.rows if streamed else rec["x"].shape[0]
         dtc = control_every * scenario.step_length
         t = np.arange(rows) * dtc
+        derive = Derivation(line, model, schedule, control_every, t, ids, service)
+        if streamed:
+            records = Records(rec, derive)
+            series, states, supervision = streamed_parts(records, supervision)
+            return cls(scenario, controller, controller_params, list(ids), t, series, line.edges, reference,
+                       model, collisions, wall_time, states, supervision, service, records)
         series = dict(rec)
         series["edge"] = edges
-        # Limit in force over each train's length, honouring timed restrictions.
-        limit = np.empty_like(rec["x"])
-        bounds = [k // control_every + (k % control_every > 0) for k, _ in schedule] + [rows]
-        for (k, speeds), r0, r1 in zip(schedule, bounds[:-1], bounds[1:]):
-            if r1 > r0:
-                limit[r0:r1] = line.limit_over(rec["x"][r0:r1], model.length, speeds)
-        series["limit"] = limit
-        spacing = np.full_like(rec["x"], np.nan)
-        spacing[:, 1:] = rec["x"][:, :-1] - rec["x"][:, 1:] - model.length
-        if service is not None:  # only while both trains are on the line (timetabled service)
-            from sumo_rail.results.service import on_line
-
-            on = on_line(t, ids, service)
-            spacing[:, 1:] = np.where(on[:, :-1] & on[:, 1:], spacing[:, 1:], np.nan)
-        series["spacing"] = spacing
+        series["limit"] = derive.limit(rec["x"])  # honouring timed restrictions
+        series["spacing"] = derive.spacing(rec["x"])  # only while both trains are on the line
         return cls(scenario, controller, controller_params, list(ids), t, series, line.edges, reference,
-                   model, collisions, wall_time, states, supervision or {"mode": "off"}, service)
+                   model, collisions, wall_time, states, supervision, service)
+
+    @property
+    def streamed(self) -> bool:
+        """True when the records are on disk (a long run) and :attr:`series` loads columns on access."""
+        return self.records is not None
+
+    def close(self) -> None:
+        """Remove a streamed run's records from disk now (otherwise when the result is garbage)."""
+        if self.records is not None:
+            self.records.store.close()
+
+    def chunks(self, names) -> "Iterator[tuple[int, dict[str, np.ndarray]]]":
+        """``(first row, {name: (rows, trains)})`` over the run: one chunk in memory, one per row group streamed.
+
+        ``names`` may include ``edge``, ``limit``, ``spacing``, ``ctrl_<state>`` and ``atp_status``/``atp_margin_sbi``.
+        """
+        if self.records is not None:
+            yield from self.records.chunks(names)
+            return
+        out = {}
+        for c in names:
+            if c.startswith("ctrl_"):
+                out[c] = self.states[c[5:]]
+            elif c.startswith("atp_"):
+                out[c] = self.supervision[c[4:]]
+            else:
+                out[c] = self.series[c]
+        yield 0, out
 
     @property
     def n(self) -> int:
@@ -215,67 +250,59 @@ class Result:
         return cruise & (since >= self.scenario.metrics.cruise_settle)
 
     def metrics(self) -> "pd.DataFrame":
-        """Per-train metrics, definitions in ``docs/metrics.md``."""
+        """Per-train metrics, definitions in ``docs/metrics.md``.
+
+        Computed one chunk of records at a time (:mod:`sumo_rail.results.metrics`):
+        the whole run in memory, one Parquet row group at a time for a streamed run.
+        """
         import pandas as pd
 
-        from sumo_rail.results.service import energies
+        from sumo_rail.results.metrics import accumulate
 
-        s = self.series
-        dt = self.dt
-        after = self.t >= self.scenario.metrics.transient
-        weight_kn = self.model.mass * self.model.g
+        dt, rows = self.dt, self.t.size
         f_c = self.scenario.metrics.chatter_frequency
-        safety = self.scenario.safety
+        span = self.t[-1] - self.t[0] if rows else 0.0
         out = []
-        for i, vid in enumerate(self.ids):
-            cruise, settled = self.cruise_mask(i), self.settled_cruise_mask(i)
-            e_dot, e = s["e_dot"][:, i], s["e"][:, i]
-            f, u, v = s["f"][:, i], s["u"][:, i], s["v"][:, i]
-            jerk = np.diff(self._true_acceleration(i)) / dt
-            over = v - s["limit"][:, i]
-            gap = s["spacing"][:, i]
-            safe = v**2 / (2 * safety.decel) + safety.margin
+        for i, (vid, m) in enumerate(zip(self.ids, accumulate(self))):
+            cruise = np.concatenate(m.cruise) if len(m.cruise) > 1 else m.cruise[0]
+            f = self.records.column("f", i) if self.records is not None else self.series["f"][:, i]
             out.append({
                 "controller": self.controller,
                 "train": vid,
-                "cruise_speed_error_max": float(np.abs(e_dot[cruise]).max()) if cruise.any() else np.nan,
-                "cruise_speed_error_settled": float(np.abs(e_dot[settled]).max()) if settled.any() else np.nan,
-                "position_error_max": float(np.abs(e[after]).max()) if after.any() else np.nan,
-                "speed_error_rms": float(np.sqrt(np.mean(e_dot**2))),
-                "position_error_rms": float(np.sqrt(np.mean(e[after] ** 2))) if after.any() else np.nan,
-                "chattering": float(np.abs(np.diff(f)).sum() / (self.t[-1] - self.t[0])) if f.size > 1 else 0.0,
+                "cruise_speed_error_max": float(m.cruise_max) if m.cruise_n else np.nan,
+                "cruise_speed_error_settled": float(m.settled_max) if np.isfinite(m.settled_max) else np.nan,
+                "position_error_max": float(m.e_max) if m.after else np.nan,
+                "speed_error_rms": float(np.sqrt(m.e_dot_sq / rows)),
+                "position_error_rms": float(np.sqrt(m.e_sq / m.after)) if m.after else np.nan,
+                "chattering": float(m.chatter / span) if rows > 1 else 0.0,
                 "chatter_share": _high_frequency_share(f, cruise, dt, f_c),
-                "jerk_rms": float(np.sqrt(np.mean(jerk**2))) if jerk.size else 0.0,
+                "jerk_rms": float(np.sqrt(m.jerk_sq / m.jerk_n)) if m.jerk_n else 0.0,
                 # ∫|u|·v dt with u in N/kN: |u|·weight[kN] is N, times v is W.
-                "control_effort": float(np.sum(np.abs(u) * weight_kn * v) * dt / 3.6e6),
-                **dict(zip(("traction_energy", "braking_energy"), energies(f, v, weight_kn, dt))),
-                "cruise_s": float(np.count_nonzero(cruise) * dt),
-                "min_spacing_margin": (float(np.nanmin(gap - safe)) if i > 0 and np.isfinite(gap).any()
-                                       else np.nan),
-                "overspeed_s": float(np.count_nonzero(over > 1e-6) * dt),
-                "overspeed_max": float(max(over.max(), 0.0)),
+                "control_effort": float(m.effort * dt / 3.6e6),
+                "traction_energy": float(m.trac * dt / 3.6e6), "braking_energy": float(m.brake * dt / 3.6e6),
+                "cruise_s": float(m.cruise_n * dt),
+                "min_spacing_margin": float(m.gap_min) if i > 0 and m.gap_any else np.nan,
+                "overspeed_s": float(m.over_n * dt),
+                "overspeed_max": float(max(m.over_max, 0.0)),
                 "collisions": sum(1 for c in self.collisions if vid in (c.collider, c.victim)),
-                **self._protection_metrics(i),
+                **self._protection_metrics(i, m),
             })
         return pd.DataFrame(out, columns=list(METRIC_COLUMNS))
 
-    def _protection_metrics(self, i: int) -> dict[str, float]:
+    def _protection_metrics(self, i: int, m) -> dict[str, float]:
         """Train i's protection metrics; NaN where the run was not supervised (``protection: off``)."""
         late = len(self.reference.shortfalls) * self.scenario.step_length
         sup = self.supervision
         if "status" not in sup:
             return {"atp_warnings": np.nan, "atp_service": np.nan, "atp_emergency": np.nan, "atp_warning_s": np.nan,
                     "atp_intervention_s": np.nan, "atp_margin_min": np.nan, "reference_late_s": late}
-        from sumo_rail.protection.atp import SERVICE, WARNING
-
         kinds = [e["kind"] for e in sup["events"] if e["train"] == i]
-        status, margin = sup["status"][:, i], sup["margin_sbi"][:, i]
         return {
             "atp_warnings": kinds.count("warning"), "atp_service": kinds.count("service"),
             "atp_emergency": kinds.count("emergency"),
-            "atp_warning_s": float(np.count_nonzero(status == WARNING) * self.dt),
-            "atp_intervention_s": float(np.count_nonzero(status >= SERVICE) * self.dt),
-            "atp_margin_min": float(margin.min()) if margin.size else np.nan,
+            "atp_warning_s": float(m.status[0] * self.dt),
+            "atp_intervention_s": float(m.status[1] * self.dt),
+            "atp_margin_min": float(m.margin_min) if m.margin_n else np.nan,
             "reference_late_s": late,
         }
 

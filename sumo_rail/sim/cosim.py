@@ -182,7 +182,7 @@ class CoSimulation:
         self.supervisor = make_supervisor(s, su, self.dtc, self.rows, lambda: self.speeds)
         if self.stops is not None:
             self.stops.supervisor = self.supervisor
-        self.recorder = Recorder(self.rows, n)
+        self.recorder = Recorder(self.rows, n, supervisor=self.supervisor)
         self.collisions: list = []
         self._grade_on = s.feedforward_grade and su.resistance is not None
         self._zeros = np.zeros(n)
@@ -307,28 +307,29 @@ class CoSimulation:
         row = j // self.every
         self._record(row, j, u)
         v_new = self.plant.step(u, self._u_max, emergency=self.supervisor.emergency)
-        rec = self.recorder.columns
-        rec["w"][row], rec["r"][row] = self.plant.w, self.plant.r
+        rec, k = self.recorder.columns, self.recorder.slot(row)
+        rec["w"][k], rec["r"][k] = self.plant.w, self.plant.r
         return v_new
 
     def _record(self, row: int, j: int, u: np.ndarray) -> None:
         rec, err, own, plant = self.recorder.columns, self._err, self._own, self.plant
-        rec["x"][row], rec["v"][row], rec["x_ref"][row] = self.x, plant.v, err.x_ref
-        rec["v_ref"][row], rec["a_ref"][row], rec["u"][row], rec["f"][row] = err.v_ref, err.a_ref, u, plant.f
+        k = self.recorder.slot(row)
+        rec["x"][k], rec["v"][k], rec["x_ref"][k] = self.x, plant.v, err.x_ref
+        rec["v_ref"][k], rec["a_ref"][k], rec["u"][k], rec["f"][k] = err.v_ref, err.a_ref, u, plant.f
         if self._truth_differs:  # e, ė are the true errors; ε, ε̇ what the controller saw
-            rec["e"][row], rec["e_dot"][row] = self.x - err.x_ref, plant.v - err.v_ref
-            self.recorder.extra_row(row, {"x_meas": own.x, "v_meas": own.v})
+            rec["e"][k], rec["e_dot"][k] = self.x - err.x_ref, plant.v - err.v_ref
+            self.recorder.extra_row(k, {"x_meas": own.x, "v_meas": own.v})
         else:
-            rec["e"][row], rec["e_dot"][row] = err.e, err.e_dot
-        rec["eps"][row], rec["eps_dot"][row] = err.eps, err.eps_dot
+            rec["e"][k], rec["e_dot"][k] = err.e, err.e_dot
+        rec["eps"][k], rec["eps_dot"][k] = err.eps, err.eps_dot
         links = getattr(self.bus, "state", None)
         if links is not None:
-            self.recorder.extra_row(row, {"link_age": links.age_max, "links_down": links.links_down,
+            self.recorder.extra_row(k, {"link_age": links.age_max, "links_down": links.links_down,
                                           "rooted": links.rooted, "outage": links.outage})
-        rec["x_plant"][row], rec["a"][row], rec["d"][row] = plant.x, own.a, self.setup.disturbance[j]
-        self.recorder.edges[row] = self.edges
+        rec["x_plant"][k], rec["a"][k], rec["d"][k] = plant.x, own.a, self.setup.disturbance[j]
+        self.recorder.edges[k] = self.edges
         with self._blame(f"in state() at t={j * self.dt:.1f} s"):
-            self.recorder.states_row(row, self.controller.state())
+            self.recorder.states_row(k, self.controller.state())
 
     @contextmanager
     def _blame(self, when: str):
@@ -374,14 +375,15 @@ class CoSimulation:
         if self._fast is not None:
             self._fast.sync()
         rows = (self.j + self.every - 1) // self.every
-        rec = self.recorder
-        cols = {c: a[:rows] for c, a in rec.columns.items()}
-        cols.update({c: a[:rows] for c, a in rec.extra.items()})
-        states = {k: a[:rows] for k, a in rec.states.items()}
+        rec = self.recorder.finish(rows)
+        if isinstance(rec, dict):  # every row in memory
+            rec, edges, states = rec["columns"], rec["edges"], rec["states"]
+        else:  # streamed to disk: the Result reads it back lazily
+            edges = states = None
         return Result.build(scenario=self.scenario, controller=self.choice.label,
                             controller_params=self.choice.params.model_dump(), line=self.setup.line,
-                            model=self.setup.model, reference=self.reference.plan, rec=cols,
-                            edges=rec.edges[:rows], states=states, schedule=self.schedule,
+                            model=self.setup.model, reference=self.reference.plan, rec=rec,
+                            edges=edges, states=states, schedule=self.schedule,
                             control_every=self.every, collisions=self.collisions,
                             wall_time=time.perf_counter() - self.wall0, ids=self.ids,
                             supervision=self.supervisor.outputs(),

@@ -70,7 +70,7 @@ def write_run(result: "Result", folder: Path, *, source: str = "", figures: bool
     from sumo_rail.results import plotting
 
     folder.mkdir(parents=True, exist_ok=True)
-    result.to_pandas().to_parquet(folder / "timeseries.parquet", index=False)
+    result.write_timeseries(folder / "timeseries.parquet")
     ref = result.reference
     _reference_frame(ref).to_parquet(folder / "reference.parquet", index=False)
     metrics = result.metrics()
@@ -83,8 +83,8 @@ def write_run(result: "Result", folder: Path, *, source: str = "", figures: bool
                                                                  float_format="%.6g")
     (folder / "scenario.resolved.yaml").write_text(
         yaml.safe_dump(resolved_config(result, source), sort_keys=False, allow_unicode=True))
-    if figures:
-        plotting.run_figures(result, folder / "figures")
+    if figures:  # a streamed (long) run is drawn from a decimated copy of its series
+        plotting.run_figures(result.decimated() if result.streamed else result, folder / "figures")
     return metrics
 
 

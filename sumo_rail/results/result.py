@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING, Any, Iterator
 import numpy as np
 
 if TYPE_CHECKING:  # pandas is imported lazily
+    from pathlib import Path
+
     import pandas as pd
 
     from sumo_rail.network.line import Line
@@ -119,6 +121,27 @@ class Result:
         if self.records is not None:
             self.records.store.close()
 
+    def decimated(self, max_rows: int = 20_000) -> "Result":
+        """An in-memory copy with every k-th control period (at most ``max_rows`` rows), for figures of a long run.
+
+        Metrics of the copy are those of the decimated series, not of the run: use this run's :meth:`metrics`.
+        """
+        from dataclasses import replace
+
+        step = max(-(-self.t.size // max_rows), 1)
+        names = [*self.series, *(f"ctrl_{k}" for k in self.states),
+                 *(f"atp_{k}" for k in ("status", "margin_sbi") if k in self.supervision)]
+        parts: dict[str, list[np.ndarray]] = {c: [] for c in names}
+        for r0, c in self.chunks(names):
+            first = (-r0) % step
+            for k, v in c.items():
+                parts[k].append(v[first::step])
+        cols = {k: np.concatenate(v) if v else np.empty((0, self.n)) for k, v in parts.items()}
+        sup = dict(self.supervision)
+        sup.update({k[4:]: cols.pop(k) for k in list(cols) if k.startswith("atp_")})
+        states = {k[5:]: cols.pop(k) for k in list(cols) if k.startswith("ctrl_")}
+        return replace(self, t=self.t[::step], series=cols, states=states, supervision=sup, records=None)
+
     def chunks(self, names) -> "Iterator[tuple[int, dict[str, np.ndarray]]]":
         """``(first row, {name: (rows, trains)})`` over the run: one chunk in memory, one per row group streamed.
 
@@ -194,29 +217,70 @@ class Result:
 
     # -- export ------------------------------------------------------------
     def to_pandas(self) -> "pd.DataFrame":
-        """Long table: one row per train per control period, columns :data:`COLUMNS`."""
+        """Long table: one row per train per control period, columns :data:`COLUMNS`.
+
+        A streamed run builds it from every row group (the whole run in memory:
+        prefer :meth:`write_timeseries` for a long run).
+        """
         import pandas as pd
 
-        rows, n = self.series["x"].shape
+        if self.records is None:
+            return self._long_table(self.t, self.series, self.supervision, self.states)
+        return pd.concat([frame for frame in self._long_tables()], ignore_index=True)
+
+    def _long_tables(self):
+        """The long table of a streamed run, one row group at a time."""
+        names = [*self.series, *(f"ctrl_{k}" for k in self.states),
+                 *(f"atp_{k}" for k in ("status", "margin_sbi") if k in self.supervision)]
+        for r0, c in self.chunks(names):
+            rows = c["x"].shape[0]
+            sup = {k[4:]: c[k] for k in c if k.startswith("atp_")}
+            states = {k[5:]: c[k] for k in c if k.startswith("ctrl_")}
+            series = {k: v for k, v in c.items() if not k.startswith(("atp_", "ctrl_"))}
+            yield self._long_table(self.t[r0:r0 + rows], series, sup, states)
+
+    def write_timeseries(self, path: "str | Path") -> None:
+        """Write :meth:`to_pandas` to a Parquet file; a streamed run one row group at a time (bounded memory)."""
+        if self.records is None:
+            self.to_pandas().to_parquet(path, index=False)
+            return
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        writer = None
+        try:
+            for frame in self._long_tables():
+                table = pa.Table.from_pandas(frame, preserve_index=False)
+                if writer is None:
+                    writer = pq.ParquetWriter(path, table.schema, compression="zstd")
+                writer.write_table(table)
+        finally:
+            if writer is not None:
+                writer.close()
+
+    def _long_table(self, t: np.ndarray, series, supervision, states) -> "pd.DataFrame":
+        import pandas as pd
+
+        rows, n = series["x"].shape
         data: dict[str, Any] = {
-            "t": np.repeat(self.t, n),
+            "t": np.repeat(t, n),
             "train": pd.Categorical(np.tile(self.ids, rows), categories=self.ids),
         }
         for c in COLUMNS[2:]:
             if c == "edge":
-                data[c] = pd.Categorical.from_codes(self.series["edge"].ravel(), categories=list(self.edge_names))
+                data[c] = pd.Categorical.from_codes(series["edge"].ravel(), categories=list(self.edge_names))
             else:
-                data[c] = self.series[c].ravel()
-        for key, val in self.series.items():  # optional columns (measurements, link states)
+                data[c] = series[c].ravel()
+        for key, val in series.items():  # optional columns (measurements, link states)
             if key not in data:
                 data[key] = val.ravel()
-        sup = self.supervision
+        sup = supervision
         if "status" in sup:
             from sumo_rail.protection.atp import STATUS
 
             data["atp_status"] = pd.Categorical.from_codes(sup["status"].ravel(), categories=list(STATUS))
             data["atp_margin"] = sup["margin_sbi"].ravel()
-        for key, val in self.states.items():
+        for key, val in states.items():
             data[f"ctrl_{key}"] = val.ravel()
         return pd.DataFrame(data)
 

@@ -30,12 +30,21 @@ if TYPE_CHECKING:
 
 
 def overspeed_beyond_warning(result: "Result") -> tuple[np.ndarray, np.ndarray]:
-    """Per train: largest ``v − limit − dV_warning(limit)`` [m/s] and the row where it occurs."""
+    """Per train: largest ``v − limit − dV_warning(limit)`` [m/s] and the (first) row where it occurs.
+
+    Read one chunk of records at a time (the whole run in memory, a row group of a streamed run).
+    """
     th = result.scenario.protection.warning
-    lim = result.series["limit"]
-    excess = result.series["v"] - lim - ceiling_offset(lim, th.dv_min, th.dv_max, th.v_min, th.v_max)
-    rows = excess.argmax(axis=0) if excess.size else np.zeros(result.n, int)
-    worst = excess[rows, np.arange(result.n)] if excess.size else np.full(result.n, -np.inf)
+    worst, rows = np.full(result.n, -np.inf), np.zeros(result.n, int)
+    for r0, c in result.chunks(("v", "limit")):
+        lim = c["limit"]
+        if not lim.size:
+            continue
+        excess = c["v"] - lim - ceiling_offset(lim, th.dv_min, th.dv_max, th.v_min, th.v_max)
+        k = excess.argmax(axis=0)
+        best = excess[k, np.arange(result.n)]
+        better = best > worst
+        worst, rows = np.where(better, best, worst), np.where(better, k + r0, rows)
     return worst, rows
 
 
@@ -43,11 +52,10 @@ def safety_issues(result: "Result", metrics: "pd.DataFrame") -> list[str]:
     """One line per safety bound the run is outside of; empty when every train stayed inside."""
     out = []
     worst, rows = overspeed_beyond_warning(result)
-    lim = result.series["limit"]
     for i, m in enumerate(metrics.itertuples(index=False)):
         vid = m.train
-        if worst[i] > 0:
-            k = rows[i]
+        if worst[i] > 0:  # (a streamed run loads the two columns here)
+            k, lim = rows[i], result.series["limit"]
             over = result.series["v"][k, i] - lim[k, i]
             out.append(f"{vid}: {over:.2f} m/s ({over * 3.6:.1f} km/h) above the {lim[k, i]:.2f} m/s limit in force "
                        f"at t={result.t[k]:.1f} s, beyond the warning offset")

@@ -17,8 +17,8 @@ from sumo_rail.network.line import Line, read_line
 from sumo_rail.planning.envelope import LineResistance
 from sumo_rail.planning.planner import Planner
 from sumo_rail.planning.service import ServiceSetup, envelope_for, line_resistance, prepare_service
-from sumo_rail.train.disturbance import (DisturbanceModel, Gusts, Noise, ResistanceVariation, Sinusoid,
-                                         davis_series, disturbance_series)
+from sumo_rail.train.disturbance import (DavisStream, DisturbanceModel, DisturbanceStream, Gusts, Noise,
+                                         ResistanceVariation, Sinusoid, davis_series, disturbance_series)
 from sumo_rail.train.plant import TrainModel, train_preset
 
 
@@ -52,8 +52,10 @@ class Setup:
     topology: Topology
     x0: np.ndarray          # [m] initial fronts, leader first
     slots: np.ndarray       # [m] desired offset of each train behind the reference
-    davis: np.ndarray       # (3, steps+1, n)
-    disturbance: np.ndarray  # (steps+1, n)
+    #: (3, steps+1, n); a long run's (one that streams its records) is a :class:`DavisStream`
+    davis: np.ndarray
+    #: (steps+1, n); a long run's is a :class:`DisturbanceStream` (rows generated as the run reads them)
+    disturbance: np.ndarray
     planner: Planner | None  # the platoon's (None for a timetabled service)
     #: line resistance under a train (gradient and curves over its length); None on level straight track
     resistance: LineResistance | None = None
@@ -63,6 +65,13 @@ class Setup:
     def line_resistance(self, x: np.ndarray) -> np.ndarray:
         """[N/kN] gradient and curve resistance averaged over each train at fronts ``x``."""
         return self.resistance.mean_over(x, self.model.length)
+
+
+def _streams(s: Scenario) -> bool:
+    """A run long enough to stream its records generates its inputs chunk by chunk too (bounded memory)."""
+    from sumo_rail.sim import recorder
+
+    return -(-s.steps // s.control_every) > recorder.STREAM_ROWS
 
 
 def prepare(s: Scenario) -> Setup:
@@ -82,13 +91,14 @@ def prepare(s: Scenario) -> Setup:
         slots = np.arange(n) * f.spacing
         lead = f.last_position + (n - 1) * f.spacing
         x0 = lead - slots + rng_pos.uniform(-f.initial_position_error, f.initial_position_error, n)
-    dist = disturbance_series(disturbance_model(s), n, s.step_length, steps, rng_dist)
+    long = _streams(s)
+    dist = (DisturbanceStream if long else disturbance_series)(disturbance_model(s), n, s.step_length, steps, rng_dist)
     service = None
     if timetable:  # planned after the disturbance: protection's curves allow for its largest push
         service = prepare_service(s, line, model, envelope, dist)
         x0, slots = service.x0, np.zeros(n)
     var = ResistanceVariation(s.resistance.bias, s.resistance.amplitude, s.resistance.period)
-    davis = davis_series(model.davis, var, n, s.step_length, steps, rng_res)
+    davis = (DavisStream if long else davis_series)(model.davis, var, n, s.step_length, steps, rng_res)
     planner = None if timetable else Planner(
         line, n=n, spacing=f.spacing, train_length=model.length, accel=s.reference.accel,
         decel=s.reference.decel, x0=lead, stop_at=s.reference.stop_at, dt=s.step_length, steps=steps,

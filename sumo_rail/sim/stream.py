@@ -65,14 +65,16 @@ def sweep_stale(root: str | Path | None = None) -> list[Path]:
     return gone
 
 
-def _space_error(folder: Path, exc: Exception) -> OSError:
-    """One clear line for a failed write of the records (disk full above all)."""
+def _space_error(folder: Path, exc: Exception) -> Exception:
+    """One clear line for a failed write of the records (disk full above all): a run failure, exit 1."""
+    from sumo_rail.results.outdir import OutputError
+
     code = getattr(exc, "errno", None)
     text = str(exc)
     if code is None and "No space left" in text:
         code = errno.ENOSPC
-    reason = os.strerror(code) if code else text
-    return OSError(code or errno.EIO, f"cannot stream the run's records to {folder}: {reason}")
+    reason = os.strerror(code) if code else text.splitlines()[0] if text else type(exc).__name__
+    return OutputError(f"cannot stream the run's records to {folder} (the temporary directory, $TMPDIR): {reason}")
 
 
 class ChunkStore:

@@ -122,7 +122,7 @@ class _Chunked:
     """
 
     def __init__(self, rows: int, n: int, chunk: int) -> None:
-        self.rows, self.n, self.chunk = rows, n, max(int(chunk), 1)
+        self.rows, self.n, self.chunk = rows, n, max(int(chunk or INPUT_CHUNK), 1)
         self._lo = self._hi = 0
         self._buf = np.empty((0, n))
         self._min: float | None = None
@@ -174,7 +174,7 @@ class DisturbanceStream(_Chunked):
     the filter state carried), so every value equals the whole-horizon array's."""
 
     def __init__(self, model: DisturbanceModel, n: int, dt: float, steps: int, rng: np.random.Generator,
-                 chunk: int = INPUT_CHUNK) -> None:
+                 chunk: int | None = None) -> None:
         super().__init__(steps + 1, n, chunk)
         self.model, self.dt, self.steps = model, dt, steps
         m = self.m = 1 if model.common else n
@@ -246,7 +246,7 @@ class DavisStream(_Chunked):
     ``series[c, k]`` is coefficient ``c`` (a, b, c) at step ``k``."""
 
     def __init__(self, nominal: tuple[float, float, float], var: ResistanceVariation, n: int, dt: float,
-                 steps: int, rng: np.random.Generator, chunk: int = INPUT_CHUNK) -> None:
+                 steps: int, rng: np.random.Generator, chunk: int | None = None) -> None:
         super().__init__(steps + 1, 3 * n, chunk)
         self.nominal, self.var, self.dt, self.trains = nominal, var, dt, n
         self.draws = []

@@ -23,7 +23,7 @@ RECORDED = ("x", "v", "x_ref", "v_ref", "a_ref", "u", "f", "w", "r", "d", "e", "
 #: A run with more control periods than this streams its records to disk (tests lower it).
 STREAM_ROWS = 1 << 16
 #: Slots a streaming recorder keeps in memory: one Parquet row group each time they fill.
-CHUNK_ROWS = 1 << 13
+CHUNK_ROWS = 1 << 12
 #: Stream every column but the positions as float32 (default float64: the numbers of an in-memory run).
 FLOAT32 = False
 

@@ -115,7 +115,8 @@ class ChunkStore:
             self.names[name] = dtype
             fields += [pa.field(f"{name}.{i}", pa.from_numpy_dtype(dtype)) for i in range(self.n)]
         self._schema = pa.schema(fields)
-        self._writer = pq.ParquetWriter(self.path, self._schema, compression="zstd")
+        # floats gain nothing from dictionary pages, which would be one more buffer per column
+        self._writer = pq.ParquetWriter(self.path, self._schema, compression="zstd", use_dictionary=False)
 
     def write(self, groups: dict[str, np.ndarray], rows: int) -> None:
         """Append the first ``rows`` slots of every (slots, n) array in ``groups`` as one row group."""
@@ -173,7 +174,7 @@ class ChunkStore:
     def column(self, name: str, train: int | None = None) -> np.ndarray:
         """Column ``name``: all trains (rows, n), or one train (rows,), in its stored dtype."""
         trains = range(self.n) if train is None else [train]
-        table = self._file().read(columns=[f"{name}.{i}" for i in trains])
+        table = self._file().read(columns=[f"{name}.{i}" for i in trains], use_threads=False)
         out = np.column_stack([table.column(k).to_numpy() for k in range(table.num_columns)])
         return out[:, 0].copy() if train is not None else out
 
@@ -182,7 +183,8 @@ class ChunkStore:
         pf = self._file()
         r0 = 0
         for g in range(pf.num_row_groups):
-            table = pf.read_row_group(g, columns=[f"{c}.{i}" for c in names for i in range(self.n)])
+            table = pf.read_row_group(g, columns=[f"{c}.{i}" for c in names for i in range(self.n)],
+                                      use_threads=False)  # one thread: no per-thread buffers
             cols = {}
             for c in names:
                 cols[c] = np.column_stack([table.column(f"{c}.{i}").to_numpy() for i in range(self.n)])

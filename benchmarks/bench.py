@@ -13,6 +13,12 @@ session (or ``benchmarks/floor.py``-compatible path given by ``--floor``):
 * 100 trains: the same marginal cost with 100 trains 1 km apart;
 * memory: peak resident set of a 4,400 s and a 44,000 s run.
 
+``--memory`` measures only the memory row: peak resident set of whole
+``sumo-rail run paper.yaml --controller fo-asmc --quiet`` processes at
+4,400 s and 44,000 s and their ratio (target ≤ 1.10; BENCHMARKS.md, memory)::
+
+    python benchmarks/bench.py --memory [--repeat 1]
+
 Each timing is the best of ``--repeat`` runs (the machine is shared; best-of
 is the least noisy estimate of the cost itself).
 """
@@ -73,6 +79,19 @@ def hundred_trains(folder: Path) -> Path:
     return path
 
 
+def memory_table(repeat: int, out: Path | None) -> None:
+    """Peak RSS [MB] of a 4,400 s and a 44,000 s fo-asmc run (the larger of ``repeat`` runs each)."""
+    paper = ROOT / "scenarios" / "paper.yaml"
+    peaks = {d: best(ours_cmd(paper, "fo-asmc", d), repeat)[1] for d in (4400, 44000)}
+    lines = ["| sumo-rail run paper.yaml --controller fo-asmc --quiet | peak RSS [MB] |", "|---|---:|",
+             *(f"| --duration {d} | {m:.0f} |" for d, m in peaks.items()),
+             f"| ratio 44,000 s / 4,400 s | {peaks[44000] / peaks[4400]:.3f} |"]
+    table = "\n".join(lines) + "\n"
+    if out:
+        out.write_text(table)
+    print(table)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
@@ -81,7 +100,11 @@ def main() -> None:
     ap.add_argument("--controllers", default="pid,smc,fo-asmc")
     ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
                     help="wall time, or CPU time (user + system) when the machine is shared")
+    ap.add_argument("--memory", action="store_true",
+                    help="only peak RSS of fo-asmc at 4,400 s and 44,000 s (whole processes) and their ratio")
     a = ap.parse_args()
+    if a.memory:
+        return memory_table(a.repeat, a.out)
     global CLOCK
     CLOCK = a.clock
     rows = []

@@ -175,8 +175,9 @@ class ChunkStore:
         """Column ``name``: all trains (rows, n), or one train (rows,), in its stored dtype."""
         trains = range(self.n) if train is None else [train]
         table = self._file().read(columns=[f"{name}.{i}" for i in trains], use_threads=False)
-        out = np.column_stack([table.column(k).to_numpy() for k in range(table.num_columns)])
-        return out[:, 0].copy() if train is not None else out
+        if train is not None:  # one train: the column itself, no stacking copy
+            return table.column(0).to_numpy()
+        return np.column_stack([table.column(k).to_numpy() for k in range(table.num_columns)])
 
     def chunks(self, names: tuple[str, ...] | list[str]) -> Iterator[tuple[int, dict[str, np.ndarray]]]:
         """``(first row, {name: (rows, n) float64 or stored dtype})`` per row group, in order."""

@@ -84,6 +84,8 @@ def unsupported(sim) -> str | None:
         return "numba is not installed"
     if os.environ.get("SUMO_RAIL_COMPILED", "1") == "0":
         return "SUMO_RAIL_COMPILED=0"
+    if getattr(sim.recorder, "streaming", False):  # chunked inputs and slot-indexed ATP records: Python path
+        return "a long run streams its records (not compiled yet)"
     checks = (
         (sim.stops is None, "a timetabled service"),
         (type(sim.sensing) is ExactSensing, "sensors that are not exact"),

@@ -175,3 +175,21 @@ def test_disk_full_while_streaming_is_one_line(streaming, monkeypatch, tmp_path,
         assert not (tmp_path / "res").exists()
     finally:
         subprocess.run(["umount", "-l", str(small)], capture_output=True)
+
+
+def test_a_streamed_run_is_compiled_and_equals_the_parts_stepper(streaming):
+    """Long runs take the compiled stepper too: chunked inputs and slot-indexed ATP records."""
+    from sumo_rail.sim.cosim import CoSimulation
+
+    s = load_scenario(PAPER, {"duration": 90})
+    out = {}
+    for compiled in (False, True):
+        sim = CoSimulation(s, "fo-asmc", compiled=compiled)
+        sim.reset()
+        while sim.step():
+            pass
+        out[compiled] = (sim.result(), sim.compiled_reason)
+        sim.close()
+    (a, why_a), (b, why_b) = out[False], out[True]
+    assert why_a == "compiled=False" and why_b is None and a.streamed and b.streamed
+    _same_records(a, b)

@@ -76,12 +76,11 @@ class Result:
     supervision: dict[str, Any] = field(default_factory=lambda: {"mode": "off"})
     #: timetabled service: booked stops and the run's stop events (None for a platoon)
     service: "ServiceRecord | None" = None
+    #: a streamed run's records on disk (None when every row is in memory; see :mod:`sumo_rail.results.streamed`)
+    records: Any = None
     #: SUMO's warnings that matter (teleport, emergency braking, collision), in order; filled by
     #: :func:`sumo_rail.run` once SUMO has closed (not saved with the result: ``sumo.log`` is)
     sumo_warnings: list[str] = field(default_factory=list)
-
-    #: a streamed run's records on disk (None when every row is in memory; see :mod:`sumo_rail.results.streamed`)
-    records: Any = None
 
     @classmethod
     def build(cls, *, scenario, controller, controller_params, line: "Line", model, reference, rec, edges=None,

@@ -48,8 +48,8 @@ NF = 80
 # Integer state I.
 (I_LAW, I_MODE, I_FRAC, I_RL, I_FK, I_ADAPT, I_PTR, I_DELAY, I_COMP, I_NFIFO, I_HEAD, I_SUB, I_TCURVE, I_SHAPED,
  I_ATP, I_DIRTY, I_ACTIVE, I_ANY, I_EBSET, I_NSTATE, I_OA, I_ODAV, I_OCOEF, I_OFC, I_OTC, I_NTC, I_OBS, I_NBS,
- I_OTABS, I_L, I_ODROPS, I_NDCAP, I_ND, I_NEAR, I_RELEASE, I_NEV, I_NBUF) = range(37)
-NI = 37
+ I_OTABS, I_L, I_ODROPS, I_NDCAP, I_ND, I_NEAR, I_RELEASE, I_NEV, I_NBUF, I_DLO, I_CLO) = range(39)
+NI = 39
 #: rows of the kernel's event buffer before it hands the events to ATP
 EVENT_ROWS = 4096
 #: event kinds and causes as ATP names them
@@ -84,8 +84,6 @@ def unsupported(sim) -> str | None:
         return "numba is not installed"
     if os.environ.get("SUMO_RAIL_COMPILED", "1") == "0":
         return "SUMO_RAIL_COMPILED=0"
-    if getattr(sim.recorder, "streaming", False):  # chunked inputs and slot-indexed ATP records: Python path
-        return "a long run streams its records (not compiled yet)"
     checks = (
         (sim.stops is None, "a timetabled service"),
         (type(sim.sensing) is ExactSensing, "sensors that are not exact"),
@@ -200,7 +198,8 @@ class FastLoop:
 
     def _plant_params(self, plant, sim) -> None:
         I, P, m = self.I, self.P, plant.model
-        self.davis, self.dist = plant._davis, plant._d
+        self._win_hi = 0  # the inputs' window ends here (a long run's inputs come a chunk at a time)
+        self._inputs(0)
         self.fifo = plant._fifo if plant.delay_steps else np.zeros((1, sim.n))
         I[I_NFIFO], I[I_HEAD], I[I_SUB] = plant.delay_steps, plant._head, plant.substeps
         P[P_LAG], P[P_HXI], P[P_DT] = plant._lag, plant.h * plant._xi, plant.dt
@@ -211,6 +210,28 @@ class FastLoop:
         empty = ((0.0, 1.0), (0.0, 0.0))
         tc, bs = m.traction_curve or empty, m.brake_shape or empty
         self.tables = tuple(np.asarray(a, dtype=float) for a in (tc[0], tc[1], bs[0], bs[1]))
+
+    def _inputs(self, j: int) -> None:
+        """The true Davis coefficients and the disturbance for the window of steps holding ``j``.
+
+        Whole-horizon arrays are their own window; a long run's chunked series
+        (:class:`~sumo_rail.train.disturbance.DisturbanceStream`) give the chunk holding ``j``.
+        """
+        plant, I, n = self.sim.plant, self.I, self.sim.n
+        d, c = plant._d, plant._davis
+        if isinstance(d, np.ndarray) and isinstance(c, np.ndarray):
+            self.dist, self.davis, I[I_DLO], I[I_CLO] = d, c, 0, 0
+            self._win_hi = np.iinfo(np.int64).max
+        else:
+            d._row(j)
+            c._row(j)
+            self.dist, I[I_DLO] = d._buf, d._lo
+            w = c._buf.shape[0]
+            self.davis = np.ascontiguousarray(c._buf.reshape(w, 3, n).transpose(1, 0, 2))
+            I[I_CLO] = c._lo
+            self._win_hi = min(d._hi, c._hi)
+        if hasattr(self, "_args"):
+            self._bind()
 
     def _atp_setup(self, sup) -> None:
         from sumo_rail.protection.atp import ATP
@@ -344,6 +365,8 @@ class FastLoop:
 
     def _kernel(self, phase: int, j: int) -> int:
         sim = self.sim
+        if j >= self._win_hi:
+            self._inputs(j)
         if self._frac and phase & CONTROL and self.I[I_FK] > 0:
             np.matmul(self.fread, self.fstate, out=self.F[FOUT])  # the history read-out, as the operator does
         return period_kernel(phase, j, j // sim.every, min(j + sim.every, sim.steps), self._slot, *self._args)
@@ -671,7 +694,8 @@ def _log_events(t, F, I, P, atp, sprev, evbuf, evopen):
 
 
 @njit(cache=True)
-def _atp_supervise(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, bs_x, bs_y, evbuf, evopen):
+def _atp_supervise(row, k, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, bs_x, bs_y, evbuf,
+                   evopen):
     """``ATP.supervise`` in the kernel; the command in ``F[U]`` is replaced where ATP intervenes.
 
     Returns DONE, or SUPERVISE (nothing written) when ATP must run itself: its limits in force
@@ -708,9 +732,9 @@ def _atp_supervise(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, 
         F[MARGIN, i] = F[LIM + 1, i] - v
         over_p[i] = v > F[LIM + 3, i]
         some_over = some_over or over_p[i]
-    if row < margin.shape[0]:
+    if k < margin.shape[0]:  # the recorder's slot for this period
         for i in range(n):
-            margin[row, i] = F[MARGIN, i]
+            margin[k, i] = F[MARGIN, i]
     worst = 0
     for i in range(n):
         worst = max(worst, int(sprev[i]))
@@ -733,8 +757,8 @@ def _atp_supervise(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, 
     changed, top, anyst = False, 0, False
     for i in range(n):
         st = int(F[STATUS, i])
-        if row < status.shape[0]:
-            status[row, i] = np.int8(st)
+        if k < status.shape[0]:
+            status[k, i] = np.int8(st)
         changed = changed or st != int(sprev[i])
         top = max(top, st)
         anyst = anyst or st != 0
@@ -777,7 +801,7 @@ def _record(j, k, F, I, theta, dist, block, edges_rec, edges, sblock):
         if c == 7 or c == 8:  # w, r: after the plant step
             continue
         for i in range(n):
-            block[c, k, i] = dist[j, i] if c == 9 else F[src[c], i]
+            block[c, k, i] = dist[j - I[I_DLO], i] if c == 9 else F[src[c], i]
     for i in range(n):
         edges_rec[k, i] = edges[i]
         if law == PID:
@@ -810,7 +834,8 @@ def _plant(j, F, I, P, davis, dist, fifo, tc_x, tc_y, bs_x, bs_y, control):
         F[UAPP, i] = u
     if nf:
         I[I_HEAD] = (head + 1) % nf
-    kernels.plant_step(F[UAPP], F[FF], F[V], F[XP], davis[0, j], davis[1, j], davis[2, j], F[ZERO], dist[j],
+    jc, jd = j - I[I_CLO], j - I[I_DLO]  # the inputs' windows start there
+    kernels.plant_step(F[UAPP], F[FF], F[V], F[XP], davis[0, jc], davis[1, jc], davis[2, jc], F[ZERO], dist[jd],
                        P[P_LAG], P[P_HXI], I[I_SUB], P[P_DT], F[FF], F[V], F[XP], F[W])
 
 
@@ -854,7 +879,7 @@ def _period(phase, j, row, jn, steps, k, F, I, P, plan_x, plan_v, slots, A, in_w
         if not _law(F, I, P, in_weight, xi_gain, davis0, theta, theta_b, coef, fstate, fcoef, f0):
             return BAD_COMMAND
         if I[I_ATP]:
-            result = _atp_supervise(row, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, bs_x, bs_y,
+            result = _atp_supervise(row, k, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, bs_x, bs_y,
                                     evbuf, evopen)
             if result == SUPERVISE:
                 return SUPERVISE

@@ -41,10 +41,11 @@ NET = ROOT / "networks" / "paper" / "paper.net.xml"
 CLOCK = "wall"
 
 
-def timed(cmd: list[str]) -> tuple[float, float]:
+def timed(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float]:
     """Time [s] (wall or CPU, see :data:`CLOCK`) and peak resident set [MB] of one process."""
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT)
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=ROOT,
+                            env=None if env is None else {**os.environ, **env})
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - t0
     if status != 0:
@@ -53,8 +54,8 @@ def timed(cmd: list[str]) -> tuple[float, float]:
     return spent, usage.ru_maxrss / 1024.0
 
 
-def best(cmd: list[str], repeat: int) -> tuple[float, float]:
-    runs = [timed(cmd) for _ in range(repeat)]
+def best(cmd: list[str], repeat: int, env: dict[str, str] | None = None) -> tuple[float, float]:
+    runs = [timed(cmd, env) for _ in range(repeat)]
     return min(r[0] for r in runs), max(r[1] for r in runs)
 
 
@@ -100,6 +101,8 @@ def main() -> None:
     ap.add_argument("--controllers", default="pid,smc,fo-asmc")
     ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
                     help="wall time, or CPU time (user + system) when the machine is shared")
+    ap.add_argument("--parts", action="store_true",
+                    help="also time fo-asmc on the part-by-part stepper (SUMO_RAIL_COMPILED=0)")
     ap.add_argument("--memory", action="store_true",
                     help="only peak RSS of fo-asmc at 4,400 s and 44,000 s (whole processes) and their ratio")
     a = ap.parse_args()
@@ -118,6 +121,13 @@ def main() -> None:
         t2, mem = best(ours_cmd(paper, c, 4400), a.repeat)
         step = (t2 - t1) / 22000 * 1e6
         rows.append((f"sumo-rail run paper.yaml --controller {c}", step, step / floor_step, t2, t2 / f2, mem))
+    if a.parts:  # the part-by-part stepper, for comparison (SUMO_RAIL_COMPILED=0)
+        parts = {"SUMO_RAIL_COMPILED": "0"}
+        t1, _ = best(ours_cmd(paper, "fo-asmc", 2200), a.repeat, parts)
+        t2, mem = best(ours_cmd(paper, "fo-asmc", 4400), a.repeat, parts)
+        step = (t2 - t1) / 22000 * 1e6
+        rows.append(("… fo-asmc, part-by-part stepper (SUMO_RAIL_COMPILED=0)", step, step / floor_step, t2, t2 / f2,
+                     mem))
     with tempfile.TemporaryDirectory() as tmp:
         s100 = hundred_trains(Path(tmp))
         g1, _ = best(floor_cmd(a.floor, 2000, 100, 1000.0), a.repeat)

@@ -192,3 +192,11 @@ def pid_command(u, integral_new, integral, eps, eps_dot, v, grade, nu, xi_gain, 
         else:
             integral_new[i] = trial
         u[i] = ui
+
+
+@njit(cache=True)
+def ou_rows(y, white, rho, kick, start):
+    """``y[k] = rho·y[k−1] + kick·white[k]`` for ``k ≥ start`` (an Ornstein–Uhlenbeck recursion, row by row)."""
+    for k in range(start, y.shape[0]):
+        for i in range(y.shape[1]):
+            y[k, i] = rho * y[k - 1, i] + kick * white[k, i]

@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sumo_rail import kernels
+
 
 @dataclass(frozen=True)
 class Sinusoid:
@@ -88,9 +90,8 @@ def disturbance_series(model: DisturbanceModel, n: int, dt: float, steps: int,
         white = noise_rng.standard_normal((steps + 1, m))
         y = np.empty((steps + 1, m))
         y[0] = nz.std * white[0]
-        # Exact discretisation of an Ornstein–Uhlenbeck process (stationary from t=0).
-        for k in range(1, steps + 1):
-            y[k] = rho * y[k - 1] + kick * white[k]
+        # Exact discretisation of an Ornstein–Uhlenbeck process (stationary from t=0); compiled loop.
+        kernels.ou_rows(y, white, float(rho), float(kick), 1)
         d += y
     d *= model.scale
     return np.repeat(d, n, axis=1) if model.common else d
@@ -232,8 +233,7 @@ class DisturbanceStream(_Chunked):
         else:
             y[0] = rho * self._y + kick * white[0]
             start = 1
-        for k in range(start, rows):
-            y[k] = rho * y[k - 1] + kick * white[k]
+        kernels.ou_rows(y, white, float(rho), float(kick), start)
         self._y = y[-1].copy()
         return y
 

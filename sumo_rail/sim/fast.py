@@ -150,6 +150,7 @@ class FastLoop:
         I[I_NSTATE] = len(self.state_names)
         self._pack()
         self.pending = False  # an observation is due at sim.j before the next control
+        self._readout = False  # the law has history to read (after its first call)
         self._slot = 0  # the recorder's slot for the current control period
 
     # -- set-up ------------------------------------------------------------------
@@ -362,6 +363,9 @@ class FastLoop:
                       self.buf, self.margin, self.status, self.block, self.edges_rec, self.sim.edges, self.sblock,
                       self.evbuf, self.evopen)
         self._frac = bool(self.I[I_FRAC])
+        sim = self.sim
+        self._every, self._steps, self._v, self._fout = sim.every, sim.steps, self.F[V], self.F[FOUT]
+        self._slot_of = sim.recorder.slot if getattr(sim.recorder, "streaming", False) else None
 
     def _kernel(self, phase: int, j: int) -> int:
         sim = self.sim
@@ -380,7 +384,10 @@ class FastLoop:
         self.pending = False
 
     def control(self) -> np.ndarray:
-        """Control, supervise, record and step the plant at the current control instant; new speeds."""
+        """Control, supervise, record and step the plant at the current control instant; new speeds.
+
+        The hot path of every step: what :meth:`_kernel` does, with its lookups hoisted.
+        """
         sim = self.sim
         j = sim.j
         phase = CONTROL | FINISH
@@ -389,11 +396,18 @@ class FastLoop:
                 sim._apply_limits(j)
             phase |= OBSERVE
             self.pending = False
-        self._slot = sim.recorder.slot(j // sim.every)
-        out = self._kernel(phase, j)
+        row = j // self._every
+        self._slot = k = row if self._slot_of is None else self._slot_of(row)
+        if j >= self._win_hi:
+            self._inputs(j)
+        if self._readout:  # the fractional memory's read-out, as the operator does it (NumPy's dot)
+            np.matmul(self.fread, self.fstate, out=self._fout)
+        else:  # the law's first call has no history to read
+            self._readout = self._frac
+        out = period_kernel(phase, j, row, min(j + self._every, self._steps), k, *self._args)
         if out != DONE:
             self._finish_in_python(out, j)
-        return self.F[V]
+        return self._v
 
     def _finish_in_python(self, out: int, j: int) -> None:
         sim, F = self.sim, self.F

@@ -201,6 +201,8 @@ class SumoSession:
         self._t0 = 0.0
         self._steps = 0  # steps since insertion
         self._raw: tuple | None = None  # the calls advance() makes (bound on first use)
+        self._ks: list[int] | None = None  # advance(): each train's edge and lane position at the last step
+        self._lane: list[float] = []
         self._subscribed = False
 
     # -- lifecycle -------------------------------------------------------
@@ -436,7 +438,9 @@ class SumoSession:
 
         Under libsumo it calls the extension's functions directly (the
         ``libsumo.vehicle`` wrappers and the step listeners cost more than
-        the calls themselves); the values are the same.
+        the calls themselves), and asks a train's edge only when its lane
+        position fell (it entered the next edge) or a step could be longer
+        than the shortest edge; the values are those of :meth:`positions`.
         """
         calls = self._raw
         if calls is None:
@@ -447,23 +451,31 @@ class SumoSession:
             self.positions(out, edges)
             return self.colliding()
         set_speed, sim_step, road, lane_pos, colliding, offsets, ids = calls
-        index = self._edge_index
-        vid = "?"
         try:
-            for vid, s in zip(ids, v.tolist()):
+            vl = v.tolist()
+            for vid, s in zip(ids, vl):
                 set_speed(vid, s)
             sim_step(0.0)
             self._steps += 1
-            ks = [index[road(vid)] for vid in ids]
-            out[:] = [offsets[k] + lane_pos(vid) for k, vid in zip(ks, ids)]
-            edges[:] = ks
-            return colliding()
-        except KeyError:
-            vid = next((i for i in ids if road(i) not in index), vid)
-            raise SumoError(f"train {vid} left the line at t={self._time_or_nan():.1f} s "
-                            "(ran past the end of the network or onto an edge that is not on the line)") from None
         except self._errors as exc:
             raise self._lost(exc) from None
+        try:
+            pos = [lane_pos(vid) for vid in ids]
+            ks, last = self._ks, self._lane
+            if ks is None or max(vl, default=0.0) * self.step_length >= self._shortest:
+                ks = [self._edge_index[road(vid)] for vid in ids]
+            else:  # on its edge a train's lane position only grows; it falls only on the next edge
+                for i, (p, q) in enumerate(zip(pos, last)):
+                    if p < q:
+                        ks[i] = self._edge_index[road(ids[i])]
+            self._ks, self._lane = ks, pos
+            out[:] = [offsets[k] + p for k, p in zip(ks, pos)]
+            edges[:] = ks
+            return colliding()
+        except (KeyError, *self._errors):
+            self._ks = None
+            self.positions(out, edges)  # says which train left the line, or reads them all again
+            return colliding()
 
     def _bind_raw(self) -> tuple:
         """The per-step SUMO calls :meth:`advance` makes, as directly callable as the backend allows."""
@@ -471,6 +483,8 @@ class SumoSession:
         raw = getattr(ls, "_libsumo", None)
         if self._subscribed or ls is not sys.modules.get("libsumo") or raw is None:
             return ()
+        #: [m] a step shorter than every edge cannot carry a train past an edge it did not start on
+        self._shortest = float(np.min(self.line.lengths)) if len(self.line.lengths) else 0.0
         return (raw.vehicle_setSpeed, raw.simulation_step, raw.vehicle_getRoadID, raw.vehicle_getLanePosition,
                 raw.simulation_getCollidingVehiclesNumber, self.line.offsets.tolist(), list(self.ids))
 

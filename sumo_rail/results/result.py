@@ -6,6 +6,7 @@ loop, vectorised over the whole run, so it costs the per-step path nothing.
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Iterator
 
@@ -328,6 +329,7 @@ class Result:
         dt, rows = self.dt, self.t.size
         f_c = self.scenario.metrics.chatter_frequency
         span = self.t[-1] - self.t[0] if rows else 0.0
+        counts = Counter((e["train"], e["kind"]) for e in self.supervision.get("events", ()))  # events per train, kind
         out = []
         for i, (vid, m) in enumerate(zip(self.ids, accumulate(self))):
             cruise = np.concatenate(m.cruise) if len(m.cruise) > 1 else m.cruise[0]
@@ -351,21 +353,20 @@ class Result:
                 "overspeed_s": float(m.over_n * dt),
                 "overspeed_max": float(max(m.over_max, 0.0)),
                 "collisions": sum(1 for c in self.collisions if vid in (c.collider, c.victim)),
-                **self._protection_metrics(i, m),
+                **self._protection_metrics(i, m, counts),
             })
         return pd.DataFrame(out, columns=list(METRIC_COLUMNS))
 
-    def _protection_metrics(self, i: int, m) -> dict[str, float]:
+    def _protection_metrics(self, i: int, m, counts) -> dict[str, float]:
         """Train i's protection metrics; NaN where the run was not supervised (``protection: off``)."""
         late = len(self.reference.shortfalls) * self.scenario.step_length
         sup = self.supervision
         if "status" not in sup:
             return {"atp_warnings": np.nan, "atp_service": np.nan, "atp_emergency": np.nan, "atp_warning_s": np.nan,
                     "atp_intervention_s": np.nan, "atp_margin_min": np.nan, "reference_late_s": late}
-        kinds = [e["kind"] for e in sup["events"] if e["train"] == i]
         return {
-            "atp_warnings": kinds.count("warning"), "atp_service": kinds.count("service"),
-            "atp_emergency": kinds.count("emergency"),
+            "atp_warnings": counts[i, "warning"], "atp_service": counts[i, "service"],
+            "atp_emergency": counts[i, "emergency"],
             "atp_warning_s": float(m.status[0] * self.dt),
             "atp_intervention_s": float(m.status[1] * self.dt),
             "atp_margin_min": float(m.margin_min) if m.margin_n else np.nan,

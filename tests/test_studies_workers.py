@@ -71,7 +71,8 @@ def test_workers_die_with_their_parent(sig):
 
 def test_ctrl_c_on_compare_prints_one_line_and_ends_the_workers(tmp_path):
     out = tmp_path / "cmp"
-    proc = subprocess.Popen([sys.executable, "-m", "sumo_rail.cli", "compare", str(PAPER), "--seeds", "2",
+    # 60 runs: the compiled stepper finishes a few in seconds, so the signal must find it mid-work
+    proc = subprocess.Popen([sys.executable, "-m", "sumo_rail.cli", "compare", str(PAPER), "--seeds", "20",
                              "--workers", "2", "--out", str(out), "--quiet"], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     workers = _busy_workers(proc)

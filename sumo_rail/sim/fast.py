@@ -12,11 +12,17 @@ one numba kernel per SUMO step, on the parts' own state arrays:
 * exact sensing, the fixed-delay message bus, a platoon reference;
 * the built-in PID, SMC and FO-ASMC laws (FO-ASMC with the ``sign`` or
   ``sat`` switch and the sum-of-exponentials memory);
-* no protection, or ATP: the kernel does ATP's ceiling-speed check when no
-  target is near and no train is above its permitted speed; whenever ATP has
-  more to do (a target near, an edge boundary, an intervention, a change of
-  the limits in force) the period goes through :meth:`ATP.supervise` itself;
+* no protection, or ATP: the kernel supervises as :meth:`ATP.supervise` does
+  (ceiling, end-of-authority and drop curves, status and margin,
+  interventions, the laws' anti-windup) and logs its events into a buffer
+  that becomes ATP's event records in order; ATP's own code runs only when
+  the limits in force change or the limit over a train changes (an edge
+  boundary: it refreshes its ceiling);
 * a level, straight line without the grade feed-forward.
+
+A long run (one that streams its records) works the same way: the kernel
+reads its inputs through windows of the chunked series and writes the
+recorder's slots.
 
 Every kernel performs the floating-point operations of the parts it replaces
 in the same order, so the series are bit for bit those of the part-by-part
@@ -43,8 +49,8 @@ from sumo_rail.kernels import njit
 (X, V, FF, XP, W, R, VPREV, ACC, XREF, E, EDOT, EPS, EPSDOT, NU, UMIN, UMAX, U, URAW, NBX, NBV, NBA, VREF, AREF,
  UAPP, MASK, EMERG, SIGMA, S, Y, FPREV, DY, FOUT, INTEG, INTEGB, ZERO, LIM, _L1, _L2, _L3, _L4, EOA, SVL, MARGIN,
  STATUS, SLOTS, INW, BETA, XIG, F0, TH, _T1, _T2, THB, _TB1, _TB2, ATP0, _A1, _A2, _A3, _A4, _A5, _A6, _A7, _A8,
- SPREV, AUTH, _U1, _U2, _U3, _U4, DROPL, _D1, _D2, _D3, _D4, VSUP, SBR, EBR, HELD, MRSP) = range(80)
-NF = 80
+ SPREV, AUTH, _U1, _U2, _U3, _U4, DROPL, _D1, _D2, _D3, _D4, VSUP, SBR, EBR, HELD, MRSP, BEYOND, OVERP) = range(82)
+NF = 82
 # Integer state I.
 (I_LAW, I_MODE, I_FRAC, I_RL, I_FK, I_ADAPT, I_PTR, I_DELAY, I_COMP, I_NFIFO, I_HEAD, I_SUB, I_TCURVE, I_SHAPED,
  I_ATP, I_DIRTY, I_ACTIVE, I_ANY, I_EBSET, I_NSTATE, I_OA, I_ODAV, I_OCOEF, I_OFC, I_OTC, I_NTC, I_OBS, I_NBS,
@@ -636,7 +642,7 @@ def _authority(F, P, atp, drops, tabs, tabv):
 
 
 @njit(cache=True)
-def _intervene(F, I, over_p, beyond):
+def _intervene(F, I):
     """ATP's ``_intervene`` (SUBSET-026 §3.13.10): trigger, hold and release; status, overrides, active."""
     n = F.shape[1]
     active = False
@@ -646,11 +652,12 @@ def _intervene(F, I, over_p, beyond):
         standing = v <= STANDSTILL
         sb0, eb0, held0 = F[SBR, i] != 0.0, F[EBR, i] != 0.0, F[HELD, i] != 0.0
         eb_trigger = (v > F[LIM, i]) and not (held0 and standing)
-        eb_trigger = eb_trigger or beyond[i]
-        release = standing if I[I_RELEASE] else not over_p[i]
-        eb = (eb0 or eb_trigger) and not (release and not beyond[i])
+        beyond, over_p = F[BEYOND, i] != 0.0, F[OVERP, i] != 0.0
+        eb_trigger = eb_trigger or beyond
+        release = standing if I[I_RELEASE] else not over_p
+        eb = (eb0 or eb_trigger) and not (release and not beyond)
         held = (sb0 or eb0) and standing and (F[LIM + 3, i] < RESTART_SPEED) and not eb
-        sb = ((sb0 or (v > F[LIM + 1, i])) and over_p[i] and not eb) or held
+        sb = ((sb0 or (v > F[LIM + 1, i])) and over_p and not eb) or held
         if sb:
             F[STATUS, i] = SERVICE
         if eb:
@@ -708,6 +715,47 @@ def _log_events(t, F, I, P, atp, sprev, evbuf, evopen):
 
 
 @njit(cache=True)
+def _atp_near(F, I, P, atp):
+    """ATP's ``_update`` gate: 1 when some target may lower a limit now (or an intervention is on),
+    0 when ceiling supervision is enough, −1 when the limit over some train changes (ATP refreshes)."""
+    conf, c = P[P_CONF], P[P_ATPC]
+    near = I[I_ACTIVE] != 0
+    for i in range(F.shape[1]):
+        xf = F[X, i] + conf if conf != 0.0 else F[X, i]
+        if xf >= atp[5, i]:
+            return -1
+        mb = np.inf if i == 0 else F[X, i - 1] - c  # moving block: rear of the train ahead, less the margins
+        if xf >= _min(atp[6, i], mb - atp[7, i]):
+            near = True
+    return 1 if near else 0
+
+
+@njit(cache=True)
+def _atp_limits(k, near, F, P, atp, drops, tabs, tabv, margin):
+    """The limits in force (``F[LIM:+5]``), margins, overspeed (``F[OVERP]``) and trips (``F[BEYOND]``);
+    True when some train is above its permitted speed."""
+    n = F.shape[1]
+    if near:
+        _authority(F, P, atp, drops, tabs, tabv)
+    else:
+        for r in range(5):
+            F[LIM + r] = atp[r]
+    some_over = False
+    for i in range(n):
+        v = F[V, i]
+        F[BEYOND, i] = 1.0 if near and (F[X, i] - P[P_CONF]) > F[EOA, i] else 0.0  # past the end of authority
+        F[VSUP, i] = v
+        F[MARGIN, i] = F[LIM + 1, i] - v
+        over = v > F[LIM + 3, i]
+        F[OVERP, i] = 1.0 if over else 0.0
+        some_over = some_over or over
+    if k < margin.shape[0]:  # the recorder's slot for this period
+        for i in range(n):
+            margin[k, i] = F[MARGIN, i]
+    return some_over
+
+
+@njit(cache=True)
 def _atp_supervise(row, k, F, I, P, atp, sprev, drops, tabs, tabv, margin, status, bs_x, bs_y, evbuf,
                    evopen):
     """``ATP.supervise`` in the kernel; the command in ``F[U]`` is replaced where ATP intervenes.
@@ -719,40 +767,15 @@ def _atp_supervise(row, k, F, I, P, atp, sprev, drops, tabs, tabv, margin, statu
     n = F.shape[1]
     if I[I_DIRTY] or I[I_NBUF] + 6 * n > evbuf.shape[0]:
         return SUPERVISE
-    conf, c = P[P_CONF], P[P_ATPC]
-    near = False
-    for i in range(n):
-        xf = F[X, i] + conf if conf != 0.0 else F[X, i]
-        if xf >= atp[5, i]:
-            return SUPERVISE
-        mb = np.inf if i == 0 else F[X, i - 1] - c  # moving block: rear of the train ahead, less the margins
-        if xf >= _min(atp[6, i], mb - atp[7, i]):  # some target may lower a limit now
-            near = True
-    near = near or I[I_ACTIVE] != 0
-    I[I_NEAR] = int(near)
-    beyond = np.zeros(n, dtype=np.bool_)
-    over_p = np.zeros(n, dtype=np.bool_)
-    if near:
-        _authority(F, P, atp, drops, tabs, tabv)
-        for i in range(n):
-            beyond[i] = (F[X, i] - conf) > F[EOA, i]  # past the end of authority: train trip
-    else:
-        for r in range(5):
-            F[LIM + r] = atp[r]
-    some_over = False
-    for i in range(n):
-        v = F[V, i]
-        F[VSUP, i] = v
-        F[MARGIN, i] = F[LIM + 1, i] - v
-        over_p[i] = v > F[LIM + 3, i]
-        some_over = some_over or over_p[i]
-    if k < margin.shape[0]:  # the recorder's slot for this period
-        for i in range(n):
-            margin[k, i] = F[MARGIN, i]
+    near = _atp_near(F, I, P, atp)
+    if near < 0:
+        return SUPERVISE
+    I[I_NEAR] = near
+    some_over = _atp_limits(k, near == 1, F, P, atp, drops, tabs, tabv, margin)
     worst = 0
     for i in range(n):
         worst = max(worst, int(sprev[i]))
-    if not near and not some_over:  # ceiling supervision only, nobody above the permitted speed
+    if near == 0 and not some_over:  # ceiling supervision only, nobody above the permitted speed
         F[STATUS] = 0.0
         if I[I_ANY]:
             if worst >= WARNING:
@@ -760,14 +783,29 @@ def _atp_supervise(row, k, F, I, P, atp, sprev, drops, tabs, tabv, margin, statu
             sprev[:] = 0.0
             I[I_ANY] = 0
         return DONE
+    _atp_status(row, k, worst, F, I, P, atp, sprev, status, evbuf, evopen)
+    if I[I_ACTIVE]:  # full service brake; the emergency brake is the plant's
+        for i in range(n):
+            shape = _interp(F[V, i], bs_x, bs_y) if I[I_SHAPED] else 1.0
+            if F[SBR, i] != 0.0:
+                F[U, i] = -(P[P_BMAX] * shape)
+            if F[EBR, i] != 0.0:
+                F[U, i] = -(P[P_EBMAX] * shape)
+    return DONE
+
+
+@njit(cache=True)
+def _atp_status(row, k, worst, F, I, P, atp, sprev, status, evbuf, evopen):
+    """Status per train, interventions where due, the status record and the events it opens or closes."""
+    n = F.shape[1]
     intervene = I[I_ACTIVE] != 0
     for i in range(n):
         v = F[V, i]
         over_w = v > F[LIM + 2, i]
-        F[STATUS, i] = int(v > F[LIM + 4, i]) + int(over_p[i]) + int(over_w)
-        intervene = intervene or over_w or beyond[i]
+        F[STATUS, i] = int(v > F[LIM + 4, i]) + int(F[OVERP, i] != 0.0) + int(over_w)
+        intervene = intervene or over_w or F[BEYOND, i] != 0.0
     if intervene:
-        _intervene(F, I, over_p, beyond)
+        _intervene(F, I)
     changed, top, anyst = False, 0, False
     for i in range(n):
         st = int(F[STATUS, i])
@@ -782,14 +820,6 @@ def _atp_supervise(row, k, F, I, P, atp, sprev, drops, tabs, tabv, margin, statu
         for i in range(n):
             sprev[i] = F[STATUS, i]
         I[I_ANY] = int(anyst)
-    if I[I_ACTIVE]:  # full service brake; the emergency brake is the plant's
-        for i in range(n):
-            shape = _interp(F[V, i], bs_x, bs_y) if I[I_SHAPED] else 1.0
-            if F[SBR, i] != 0.0:
-                F[U, i] = -(P[P_BMAX] * shape)
-            if F[EBR, i] != 0.0:
-                F[U, i] = -(P[P_EBMAX] * shape)
-    return DONE
 
 
 @njit(cache=True)

@@ -18,7 +18,7 @@ import pytest
 
 from conftest import PAPER, ROOT
 
-#: Starts a pool of two workers on two long runs and waits for them.
+#: Starts a pool of two workers on twenty full runs and waits for them.
 _POOL_SCRIPT = textwrap.dedent(f"""
     from sumo_rail.config.scenario import load_scenario
     from sumo_rail.controllers.presets import resolve_controller
@@ -26,7 +26,7 @@ _POOL_SCRIPT = textwrap.dedent(f"""
 
     s = load_scenario({str(PAPER)!r})
     c = resolve_controller(s, "pid")
-    run_specs([RunSpec.of(s.model_copy(update={{"seed": k}}), c) for k in (1, 2, 3, 4)], workers=2)
+    run_specs([RunSpec.of(s.model_copy(update={{"seed": k}}), c) for k in range(1, 21)], workers=2)
 """)
 
 
@@ -72,9 +72,13 @@ def test_workers_die_with_their_parent(sig):
 def test_ctrl_c_on_compare_prints_one_line_and_ends_the_workers(tmp_path):
     out = tmp_path / "cmp"
     # 60 runs: the compiled stepper finishes a few in seconds, so the signal must find it mid-work
+    # A terminal's foreground command starts with Ctrl-C at its default action even when this test
+    # runs where SIGINT is ignored (a background job of a non-interactive shell): Python then
+    # keeps ignoring it, and the test would measure its environment, not sumo-rail.
     proc = subprocess.Popen([sys.executable, "-m", "sumo_rail.cli", "compare", str(PAPER), "--seeds", "20",
                              "--workers", "2", "--out", str(out), "--quiet"], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     workers = _busy_workers(proc)
     os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole foreground group
     _, err = proc.communicate(timeout=60)  # generous: CI machines may be loaded

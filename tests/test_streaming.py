@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -193,3 +194,28 @@ def test_a_streamed_run_is_compiled_and_equals_the_parts_stepper(streaming):
     (a, why_a), (b, why_b) = out[False], out[True]
     assert why_a == "compiled=False" and why_b is None and a.streamed and b.streamed
     _same_records(a, b)
+
+
+def test_a_streaming_process_takes_the_c_allocator_for_arrow():
+    """Arrow's default pool keeps freed memory (10 % target of the long run); streaming picks the C one."""
+    code = textwrap.dedent("""
+        import os, sys
+        from sumo_rail.sim import stream
+        assert "pyarrow" not in sys.modules
+        stream.use_system_allocator()
+        assert os.environ["ARROW_DEFAULT_MEMORY_POOL"] == "system"
+        import pyarrow as pa
+        assert pa.default_memory_pool().backend_name == "system"
+        print("ok")
+    """)
+    env = {k: v for k, v in os.environ.items() if k != "ARROW_DEFAULT_MEMORY_POOL"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert out.stdout.strip() == "ok", out.stderr
+    # pyarrow already imported: its default pool is switched in place; a pool the user chose is kept
+    code2 = ("import os, pyarrow as pa\nfrom sumo_rail.sim import stream\nstream.use_system_allocator()\n"
+             "print(pa.default_memory_pool().backend_name)")
+    assert subprocess.run([sys.executable, "-c", code2], capture_output=True, text=True,
+                          env=env).stdout.strip() == "system"
+    chosen = {**env, "ARROW_DEFAULT_MEMORY_POOL": "mimalloc"}
+    assert subprocess.run([sys.executable, "-c", code2], capture_output=True, text=True,
+                          env=chosen).stdout.strip() == "mimalloc"

@@ -19,6 +19,7 @@ from __future__ import annotations
 import errno
 import os
 import shutil
+import sys
 import tempfile
 import weakref
 from pathlib import Path
@@ -88,6 +89,7 @@ class ChunkStore:
 
     def __init__(self, n: int, *, float32: bool = False) -> None:
         self.n, self.float32 = n, float32
+        use_system_allocator()
         sweep_stale()
         self.folder = Path(tempfile.mkdtemp(prefix=f"{PREFIX}{os.getpid()}-"))
         self._remove = weakref.finalize(self, shutil.rmtree, str(self.folder), ignore_errors=True)
@@ -191,3 +193,24 @@ class ChunkStore:
                 cols[c] = np.column_stack([table.column(f"{c}.{i}").to_numpy() for i in range(self.n)])
             yield r0, cols
             r0 += table.num_rows
+
+
+def use_system_allocator() -> None:
+    """Arrow's buffers from the C allocator in a process that streams a long run.
+
+    Arrow's default pool (mimalloc) keeps what it freed for reuse: a 44,000 s
+    run peaked at 403–406 MB with it and 391 MB without, against 362 MB for a
+    4,400 s run (``benchmarks/bench.py --memory``), so with it a long run used
+    more than the 10 % over a short one it may. Before pyarrow is imported the
+    choice is its ``ARROW_DEFAULT_MEMORY_POOL`` variable (a value already set is
+    kept); after, its default pool is switched unless that variable chose
+    another (buffers remember their pool, so those made before keep working).
+    Only a process that streams a long run does either.
+    """
+    if "pyarrow" not in sys.modules:
+        os.environ.setdefault("ARROW_DEFAULT_MEMORY_POOL", "system")
+        return
+    import pyarrow as pa
+
+    if os.environ.get("ARROW_DEFAULT_MEMORY_POOL") in (None, "system"):
+        pa.set_memory_pool(pa.system_memory_pool())

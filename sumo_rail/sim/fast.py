@@ -45,7 +45,13 @@ from sumo_rail.controllers.base import checked_command
 from sumo_rail.formation.sensing import Measurement
 from sumo_rail.kernels import njit
 
-# Rows of the frame F (one value per train each).
+# The kernel's state lives in three arrays so a call takes few arguments (each costs ~80 ns):
+# F (NF, n) float, one row per per-train quantity; a block of rows has a named first row and
+# placeholders (_L1…, _T1…, _A1…) for the rest: LIM (5 limits: emergency, service, warning,
+# permitted, indication), TH/THB (θ̂ and its value before the step), ATP0 (ATP's ceiling (5),
+# valid-until, static gate, far moving-block distance, stop authority), AUTH and DROPL (the
+# end-of-authority and drop limits, 5 each). I (NI,) int: modes, counters, offsets into the
+# constant arena C. P (NP,) float: gains and physical constants.
 (X, V, FF, XP, W, R, VPREV, ACC, XREF, E, EDOT, EPS, EPSDOT, NU, UMIN, UMAX, U, URAW, NBX, NBV, NBA, VREF, AREF,
  UAPP, MASK, EMERG, SIGMA, S, Y, FPREV, DY, FOUT, INTEG, INTEGB, ZERO, LIM, _L1, _L2, _L3, _L4, EOA, SVL, MARGIN,
  STATUS, SLOTS, INW, BETA, XIG, F0, TH, _T1, _T2, THB, _TB1, _TB2, ATP0, _A1, _A2, _A3, _A4, _A5, _A6, _A7, _A8,

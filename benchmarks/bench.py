@@ -4,8 +4,8 @@ Reproduces the table in BENCHMARKS.md::
 
     python benchmarks/bench.py [--repeat 3] [--out BENCHMARKS.md]
 
-Every figure is a ratio to ``../shared/bench/floor.py`` measured in the same
-session (or ``benchmarks/floor.py``-compatible path given by ``--floor``):
+Every figure is a ratio to a bare libsumo loop measured in the same session
+(``benchmarks/floor.py``, or the script ``--floor`` names):
 
 * marginal cost per step: (T(4,400 s) − T(2,200 s)) / 22,000 steps, for the
   bare loop and for ``sumo-rail run scenarios/paper.yaml --controller C``;
@@ -96,7 +96,9 @@ def memory_table(repeat: int, out: Path | None) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--floor", type=Path, default=ROOT.parent / "shared" / "bench" / "floor.py")
+    team = ROOT.parent / "shared" / "bench" / "floor.py"  # the team's reference loop, where it is
+    ap.add_argument("--floor", type=Path, default=team if team.is_file() else ROOT / "benchmarks" / "floor.py",
+                    help="the bare-loop script (default: the team's beside the checkout, else benchmarks/floor.py)")
     ap.add_argument("--out", type=Path, help="write the markdown table here (default: print it)")
     ap.add_argument("--controllers", default="pid,smc,fo-asmc")
     ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",

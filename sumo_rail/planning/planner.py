@@ -11,12 +11,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from sumo_rail.kernels import njit
 from sumo_rail.network.line import Line
+
+if TYPE_CHECKING:
+    from sumo_rail.planning.envelope import Envelope
 
 
 @dataclass
@@ -83,21 +86,21 @@ class Planner:
     stop_at : leader's stopping position [m]
     dt : simulation step [s]
     steps : horizon in steps
-    accel_limit : callable ``(v, x) -> a`` [m/s²], optional
-        What one train can give at speed ``v`` with its front at ``x``
-        (:class:`~sumo_rail.planning.envelope.Envelope`); the formation's
-        acceleration is the least over its trains, and ``accel`` is a cap on it.
+    envelope : :class:`~sumo_rail.planning.envelope.Envelope`, optional
+        What one train can give at each speed and front position (its
+        tables); the formation's acceleration is the least over its trains,
+        and ``accel`` is a cap on it.
     """
 
     def __init__(self, line: Line, *, n: int, spacing: float, train_length: float, accel: float,
                  decel: float, x0: float, stop_at: float, dt: float, steps: int,
-                 max_speed: float = math.inf, accel_limit: Callable[[float, float], float] | None = None) -> None:
+                 max_speed: float = math.inf, envelope: "Envelope | None" = None) -> None:
         self.line = line
         self.n, self.spacing, self.train_length = n, spacing, train_length
         self.accel, self.decel = accel, decel
         self.x0, self.stop_at, self.dt, self.steps = x0, stop_at, dt, steps
         self.max_speed = max_speed
-        self.accel_limit = accel_limit
+        self.envelope = envelope
 
     def plan(self, speeds: np.ndarray | None = None, previous: Reference | None = None,
              from_step: int = 0) -> Reference:
@@ -115,11 +118,7 @@ class Planner:
         x, v, a, shortfalls, k0 = self._start(previous, from_step)
         N = self.steps + 1
         dt, acc, dec = self.dt, self.accel, self.decel
-        env = getattr(self.accel_limit, "__self__", None)
-        if env is not None and getattr(env, "accel", None) != self.accel_limit:
-            env = None
-        if self.accel_limit is not None and env is None:  # pragma: no cover - a plug-in envelope
-            raise TypeError("the planner's accel_limit must be an Envelope's accel")
+        env = self.envelope
         tables = ((np.asarray(env.a_speed), np.asarray(env.r_hi), env.dv, env.dx, env._nv, env._nx)
                   if env is not None else (np.zeros(1), np.zeros(1), 1.0, 1.0, 0, 0))
         out = np.zeros(N, dtype=np.int64)  # per step: bit 1 envelope-limited, bit 2 shortfall
@@ -158,20 +157,6 @@ class Planner:
             return x, v, a, [], 0
         shortfalls = [k for k in previous.shortfalls if k < from_step]
         return previous.x.copy(), previous.v.copy(), previous.a.copy(), shortfalls, from_step
-
-    def _rate(self, vk: float, xk: float) -> float:
-        """Start acceleration [m/s²]: the scenario's rate, capped by what every train's envelope gives."""
-        acc, env = self.accel, self.accel_limit
-        if env is None:
-            return acc
-        a_env = min(env(vk, xk - k * self.spacing) for k in range(self.n))
-        a_k = a_env if a_env < acc else acc
-        if a_k <= 0.0 and vk <= 0.0 and xk < self.stop_at - 1e-6:
-            from sumo_rail.planning.trainplan import InfeasiblePlan
-
-            raise InfeasiblePlan(f"formation: cannot start with train 1 near km {xk / 1000:.2f}: the line "
-                                 "resistance under a train is above what its traction envelope gives")
-        return a_k
 
 
 @njit(cache=True)

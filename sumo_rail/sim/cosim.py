@@ -222,33 +222,20 @@ class CoSimulation:
         if j0 >= self.steps:
             return False
         j1 = min(j0 + self.every, self.steps)
-        if self._fast is not None:
-            return self._step_compiled(j0, j1)
-        self._advance_sumo(self._control(self.observation, j0))
+        fast = self._fast  # the compiled stepper does the same work, one kernel call per SUMO step
+        self._advance_sumo(fast.control() if fast is not None else self._control(self.observation, j0))
         for j in range(j0 + 1, j1):
             if self.events.due(j):
                 self._apply_limits(j)
-            self._advance_sumo(self.plant.step(self.u, emergency=self.supervisor.emergency))
+            self._advance_sumo(fast.plant_step(j) if fast is not None else
+                               self.plant.step(self.u, emergency=self.supervisor.emergency))
         self.j = j1
         self._tick(j1 - j0)
-        if j1 < self.steps:
+        if fast is not None:
+            fast.pending = j1 < self.steps  # observed at the next control (or when asked for)
+        elif j1 < self.steps:
             self._next_observation()
         return j1 < self.steps
-
-    def _step_compiled(self, j0: int, j1: int) -> bool:
-        """:meth:`step` through the compiled stepper (the same work, one kernel per SUMO step)."""
-        fast, session = self._fast, self.session
-        if session.advance(fast.control(), self.x, self.edges):
-            self.collisions.extend(session.collisions())
-        for j in range(j0 + 1, j1):
-            if self.events.due(j):
-                self._apply_limits(j)
-            if session.advance(fast.plant_step(j), self.x, self.edges):
-                self.collisions.extend(session.collisions())
-        self.j = j1
-        self._tick(j1 - j0)
-        fast.pending = j1 < self.steps
-        return fast.pending
 
     def _next_observation(self) -> Observation:
         """Limits due now, then what the controllers observe at the current step."""
@@ -346,12 +333,15 @@ class CoSimulation:
 
     def _advance_sumo(self, v_new: np.ndarray) -> None:
         session = self.session
-        x_old = self.x.copy() if self.stops is not None else None
+        if self.stops is None:
+            if session.advance(v_new, self.x, self.edges):
+                self.collisions.extend(session.collisions())
+            return
+        x_old = self.x.copy()
         session.set_speeds(v_new)
         session.step()
         session.positions(self.x, self.edges)
-        if x_old is not None:
-            self._follow_sumo(x_old, v_new)
+        self._follow_sumo(x_old, v_new)
         if session.colliding():
             self.collisions.extend(session.collisions())
 

@@ -53,15 +53,15 @@ from sumo_rail.kernels import njit
 # end-of-authority and drop limits, 5 each). I (NI,) int: modes, counters, offsets into the
 # constant arena C. P (NP,) float: gains and physical constants.
 (X, V, FF, XP, W, R, VPREV, ACC, XREF, E, EDOT, EPS, EPSDOT, NU, UMIN, UMAX, U, URAW, NBX, NBV, NBA, VREF, AREF,
- UAPP, MASK, EMERG, SIGMA, S, Y, FPREV, DY, FOUT, INTEG, INTEGB, ZERO, LIM, _L1, _L2, _L3, _L4, EOA, SVL, MARGIN,
+ UAPP, MASK, EMERG, SIGMA, S, Y, FPREV, DY, FOUT, INTEG, INTEGB, ZERO, LIM, _L1, _L2, _L3, _L4, EOA, MARGIN,
  STATUS, SLOTS, INW, BETA, XIG, F0, TH, _T1, _T2, THB, _TB1, _TB2, ATP0, _A1, _A2, _A3, _A4, _A5, _A6, _A7, _A8,
- SPREV, AUTH, _U1, _U2, _U3, _U4, DROPL, _D1, _D2, _D3, _D4, VSUP, SBR, EBR, HELD, MRSP, BEYOND, OVERP) = range(82)
-NF = 82
+ SPREV, AUTH, _U1, _U2, _U3, _U4, DROPL, _D1, _D2, _D3, _D4, VSUP, SBR, EBR, HELD, MRSP, BEYOND, OVERP) = range(81)
+NF = 81
 # Integer state I.
 (I_LAW, I_MODE, I_FRAC, I_RL, I_FK, I_ADAPT, I_PTR, I_DELAY, I_COMP, I_NFIFO, I_HEAD, I_SUB, I_TCURVE, I_SHAPED,
- I_ATP, I_DIRTY, I_ACTIVE, I_ANY, I_EBSET, I_NSTATE, I_OA, I_ODAV, I_OCOEF, I_OFC, I_OTC, I_NTC, I_OBS, I_NBS,
- I_OTABS, I_L, I_ODROPS, I_NDCAP, I_ND, I_NEAR, I_RELEASE, I_NEV, I_NBUF, I_DLO, I_CLO) = range(39)
-NI = 39
+ I_ATP, I_DIRTY, I_ACTIVE, I_ANY, I_EBSET, I_OA, I_ODAV, I_OCOEF, I_OFC, I_OTC, I_NTC, I_OBS, I_NBS,
+ I_OTABS, I_L, I_ODROPS, I_NDCAP, I_ND, I_NEAR, I_RELEASE, I_NEV, I_NBUF, I_DLO, I_CLO) = range(38)
+NI = 38
 #: rows of the kernel's event buffer before it hands the events to ATP
 EVENT_ROWS = 4096
 #: event kinds and causes as ATP names them
@@ -159,7 +159,6 @@ class FastLoop:
         self.block, self.edges_rec = rec.block, rec.edges
         self.state_names = tuple(sim.controller.state())
         self.sblock = rec.state_block(self.state_names)
-        I[I_NSTATE] = len(self.state_names)
         self._pack()
         self.pending = False  # an observation is due at sim.j before the next control
         self._readout = False  # the law has history to read (after its first call)
@@ -907,14 +906,14 @@ def period_kernel(phase, j, row, jn, k, F, I, P, C, plan_x, plan_v, fstate, davi
     tabs, tabv = C[o:o + 9 * L].reshape((9, L)), C[o + 9 * L:o + 10 * L]
     o, cap = I[I_ODROPS], I[I_NDCAP]
     drops = C[o:o + 7 * cap].reshape((7, cap))[:, :I[I_ND]]
-    return _period(phase, j, row, jn, 0, k, F, I, P, plan_x, plan_v, F[SLOTS], A, F[INW], F[BETA], F[XIG], davis0,
+    return _period(phase, j, row, jn, k, F, I, P, plan_x, plan_v, F[SLOTS], A, F[INW], F[BETA], F[XIG], davis0,
                    F[TH:TH + 3], F[THB:THB + 3], coef, fstate, fcoef, F[F0], davis, dist, fifo, tc_x, tc_y, bs_x,
                    bs_y, buf, F[ATP0:ATP0 + 9], F[SPREV], drops, tabs, tabv, margin, status, block, edges_rec, edges,
                    sblock, evbuf, evopen)
 
 
 @njit(cache=True)
-def _period(phase, j, row, jn, steps, k, F, I, P, plan_x, plan_v, slots, A, in_weight, beta, xi_gain, davis0,
+def _period(phase, j, row, jn, k, F, I, P, plan_x, plan_v, slots, A, in_weight, beta, xi_gain, davis0,
                   theta, theta_b, coef, fstate, fcoef, f0, davis, dist, fifo, tc_x, tc_y, bs_x, bs_y, buf, atp,
                   sprev, drops, tabs, tabv, margin, status, block, edges_rec, edges, sblock, evbuf, evopen):
     """One step of the compiled stepper: the phases in ``phase`` (OBSERVE, CONTROL, FINISH, PLANT) at step ``j``.

@@ -102,5 +102,5 @@ def prepare(s: Scenario) -> Setup:
     planner = None if timetable else Planner(
         line, n=n, spacing=f.spacing, train_length=model.length, accel=s.reference.accel,
         decel=s.reference.decel, x0=lead, stop_at=s.reference.stop_at, dt=s.step_length, steps=steps,
-        max_speed=min(s.reference.max_speed or np.inf, model.max_speed), accel_limit=envelope.accel)
+        max_speed=min(s.reference.max_speed or np.inf, model.max_speed), envelope=envelope)
     return Setup(s, line, model, topo, x0, slots, davis, dist, planner, resistance, service)
